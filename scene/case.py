@@ -1,0 +1,149 @@
+"""Reading a case file: TOML, command-line overrides, the full schema, dependency checks.
+
+Both programs and the launcher call ``load_case``; it either returns the checked
+case (a plain dict with every default filled in) or raises ``CaseError`` before
+any work is done.  The schema is assembled from the sections each part of the
+code declares (``particle_code.schema``, ``fem_code.schema``,
+``coupling.schema``), so that a key is documented where it is used.
+"""
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+from . import effects
+from .schema import (Choice, Dynamic, Float, Int, Section, SectionList, Text, CaseError,
+                     _Context, validate_table)
+
+CORE_SCHEMA = {
+    "case": Section(doc="identity of the scene", fields={
+        "name": Text(default=None, doc="name of the run; default: the file name without .toml"),
+        "description": Text(default="", doc="what the scene is"),
+        "dimension": Int(default=3, min=2, max=3,
+                         doc="2 or 3; in 2D the vertical axis is y, in 3D it is z"),
+    }),
+    "time": Section(doc="time stepping", fields={
+        "end": Float(positive=True, unit="s", doc="simulated time at which the run ends"),
+        "dt": Float(default=None, positive=True, unit="s",
+                    doc="fixed time step; default: from the stability limits of the active effects"),
+        "cfl": Float(default=0.25, positive=True, max=1.0,
+                     doc="fraction of the stability limits taken as the time step"),
+        "max_steps": Int(default=None, min=1, doc="stop after this many steps (for smoke tests)"),
+    }),
+    "output": Section(doc="what a run writes into its results folder", fields={
+        "snapshot_interval": Float(default=None, positive=True, unit="s",
+                                   doc="interval of field snapshots; default: first and last state only"),
+        "probe_interval": Float(default=None, positive=True, unit="s",
+                                doc="interval of probe samples; default: every step"),
+        "progress": Choice(default="auto", choices=("auto", "bar", "log", "none"),
+                           doc="progress bar on a terminal (auto), always a bar, log lines, or nothing"),
+    }),
+}
+
+
+def _program_sections() -> dict:
+    from coupling.schema import SECTIONS as coupling_sections
+    from fem_code.schema import SECTIONS as fem_sections
+    from particle_code.schema import SECTIONS as particle_sections
+
+    return {**particle_sections, **fem_sections, **coupling_sections}
+
+
+def full_schema() -> dict:
+    schema = dict(CORE_SCHEMA)
+    schema.update(_program_sections())
+    schema["effects"] = Dynamic(default={}, lookup=effects.effect_schema, names=effects.effect_names,
+                                doc="the physical effects that are on, each with its parameters")
+    return schema
+
+
+_INDEX = re.compile(r"^([A-Za-z_][\w-]*)\[(\d+)\]$")
+
+
+def apply_override(data: dict, assignment: str, file: str | None) -> None:
+    """Apply ``section.key=value`` (value in TOML syntax, bare words as strings)."""
+    if "=" not in assignment:
+        raise CaseError(file, assignment, "an override must read section.key=value")
+    dotted, raw = assignment.split("=", 1)
+    dotted, raw = dotted.strip(), raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    parts = dotted.split(".")
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        m = _INDEX.match(part)
+        if m:
+            name, idx = m.group(1), int(m.group(2))
+            lst = node.get(name)
+            if not isinstance(lst, list) or idx >= len(lst):
+                raise CaseError(file, dotted, f"--set: there is no entry {part} to override")
+            if last:
+                raise CaseError(file, dotted, "--set: give a key inside the entry")
+            node = lst[idx]
+            continue
+        if last:
+            node[part] = value
+        else:
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise CaseError(file, dotted, f"--set: {part!r} is not a table")
+            node = nxt
+
+
+def parse(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(path, "", "case file not found")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(path, "", f"not valid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise CaseError(path, "", "not a text file") from None
+
+
+def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
+    """Parse, override, check and complete a case file; raise ``CaseError`` if it is bad."""
+    path = Path(path)
+    data = parse(path)
+    file = str(path)
+    for assignment in overrides:
+        apply_override(data, assignment, file)
+    ctx = _Context(file=file, base_dir=path.resolve().parent)
+    # The dimension is needed to check vectors, so it is read first.
+    head = data.get("case", {})
+    if isinstance(head, dict) and "dimension" in head:
+        ctx.dimension = Int(min=2, max=3).check(head["dimension"], ctx, "case.dimension")
+    else:
+        ctx.dimension = 3
+    case = validate_table(data, full_schema(), ctx)
+    case["case"]["name"] = case["case"]["name"] or path.stem
+    case["_file"] = file
+    case["_dir"] = str(ctx.base_dir)
+    effects.check_dependencies(case, file)
+    from coupling.schema import check_case as check_coupling
+    from fem_code.schema import check_case as check_fem
+    from particle_code.schema import check_case as check_particles
+
+    for check in (check_particles, check_fem, check_coupling):
+        check(case, file)
+    return case
+
+
+def programs(case: dict) -> list[str]:
+    """Which programs a case starts: 'particle' when it has particles, 'fem' when it has a structure."""
+    from particle_code.schema import has_particles
+
+    out = []
+    if has_particles(case):
+        out.append("particle")
+    if case.get("structure") is not None:
+        out.append("fem")
+    return out
+
+
+__all__ = ["load_case", "programs", "apply_override", "full_schema", "CaseError", "SectionList", "Choice"]

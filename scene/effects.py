@@ -1,0 +1,179 @@
+"""Registry of named physical effects and the step composed from them.
+
+A case turns an effect on by naming it: ``[effects.artificial_viscosity]`` with its
+parameters (``{}`` for the defaults).  Each effect is a class registered here
+under that name; it declares
+
+- ``program``: which program runs it (``"particle"`` or ``"structure"``);
+- ``phase``: where in the step it runs (one of ``PHASES``, in that order);
+- ``parameters``: its schema (``scene.schema`` parameters, with units);
+- ``fields``: the per-particle fields it reads or writes, by particle set
+  (``{"fluid": {"density": 1, "pressure": 1}}``; components may be ``"dim"``),
+  so that a scene allocates exactly the fields its effects need;
+- ``requires``: effects that must be on too; ``excludes``: alternatives to it;
+- ``needs``: case sections that must be present (``"fluid"``, ``"granular"``...).
+
+``compose`` turns the effect tables of a case into a ``Step``: the effect objects
+in phase order.  The integrator (itself the single effect of phase
+``"integrate"``) calls ``Step.run_phases`` for the rate phases; every call is
+counted and timed per effect, so a run can report what each effect cost and an
+effect that is off costs nothing.
+"""
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from typing import ClassVar
+
+from .schema import CaseError, Param
+
+# Order of the phases of one step. Rate phases are evaluated by the integrator
+# (possibly several times a step); "integrate" advances the state; "after_step"
+# runs once per step after it (e.g. wall motion, diagnostics that change state).
+PHASES = (
+    "neighbours",      # cell lists, wall-distance queries
+    "density",         # density / volume, wall weights
+    "pressure",        # equation of state or pressure solve
+    "forces",          # additive accelerations, forces and torques into one accumulator
+    "integrate",       # exactly one per program: advances positions and velocities
+    "after_step",      # wall motion, shifting, constraints applied after the update
+)
+RATE_PHASES = ("neighbours", "density", "pressure", "forces")
+
+EFFECTS: dict[str, type["Effect"]] = {}
+
+
+class Effect:
+    """One physical effect: a named, registered unit of the step."""
+
+    name: ClassVar[str] = ""
+    program: ClassVar[str] = "particle"
+    phase: ClassVar[str] = "forces"
+    parameters: ClassVar[dict[str, Param]] = {}
+    fields: ClassVar[dict[str, dict[str, int | str]]] = {}
+    requires: ClassVar[tuple[str, ...]] = ()
+    excludes: ClassVar[tuple[str, ...]] = ()
+    needs: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, params: dict, case: dict):
+        self.params = params
+        self.case = case
+
+    def setup(self, state) -> None:
+        """Called once after the fields are allocated, before the first step."""
+
+    def run(self, state, t: float, dt: float) -> None:
+        """The effect's work for one evaluation (accumulate, update fields)."""
+        raise NotImplementedError(f"effect {self.name!r} has no run()")
+
+    def max_time_step(self, state) -> float:
+        """The stability limit this effect puts on the time step (s)."""
+        return float("inf")
+
+
+def register(cls: type[Effect]) -> type[Effect]:
+    """Class decorator: add an effect to the registry under ``cls.name``."""
+    if not cls.name or cls.name in EFFECTS and EFFECTS[cls.name] is not cls:
+        raise ValueError(f"effect name {cls.name!r} is empty or taken")
+    if cls.phase not in PHASES:
+        raise ValueError(f"effect {cls.name!r}: unknown phase {cls.phase!r}")
+    EFFECTS[cls.name] = cls
+    return cls
+
+
+def _load_catalogues() -> None:
+    # The programs' effect modules register themselves on import; importing them
+    # here keeps the registry complete wherever a case is validated.
+    import particle_code.catalogue  # noqa: F401
+    import fem_code.catalogue  # noqa: F401
+
+
+def effect_schema(name: str) -> dict | None:
+    _load_catalogues()
+    cls = EFFECTS.get(name)
+    return None if cls is None else cls.parameters
+
+
+def effect_names() -> list[str]:
+    _load_catalogues()
+    return list(EFFECTS)
+
+
+def check_dependencies(case: dict, file: str | None) -> None:
+    """Refuse effects whose partners or sections are missing, or that exclude each other."""
+    _load_catalogues()
+    on = case["effects"]
+    for name in on:
+        cls = EFFECTS[name]
+        for other in cls.requires:
+            if other not in on:
+                raise CaseError(file, f"effects.{name}",
+                                f"needs effect {other!r}, which is off; add [effects.{other}]")
+        for other in cls.excludes:
+            if other in on:
+                raise CaseError(file, f"effects.{name}",
+                                f"cannot be on together with effects.{other}; choose one")
+        for section in cls.needs:
+            if case.get(section) is None:
+                raise CaseError(file, f"effects.{name}",
+                                f"needs a [{section}] section, which the case does not have")
+
+
+class Step:
+    """The effects of one program in phase order, with per-effect call counts and times."""
+
+    def __init__(self, effects: list[Effect]):
+        self.effects = effects
+        self.by_phase: dict[str, list[Effect]] = defaultdict(list)
+        for e in effects:
+            self.by_phase[e.phase].append(e)
+        self.calls: dict[str, int] = {e.name: 0 for e in effects}
+        self.wall_time: dict[str, float] = {e.name: 0.0 for e in effects}
+
+    @property
+    def names(self) -> list[str]:
+        return [e.name for e in self.effects]
+
+    def fields(self) -> dict[str, dict[str, int | str]]:
+        """Union of the fields the effects declare, by particle set."""
+        out: dict[str, dict[str, int | str]] = defaultdict(dict)
+        for e in self.effects:
+            for pset, fields in e.fields.items():
+                out[pset].update(fields)
+        return dict(out)
+
+    def setup(self, state) -> None:
+        for e in self.effects:
+            e.setup(state)
+
+    def run_effect(self, e: Effect, state, t: float, dt: float) -> None:
+        start = time.perf_counter()
+        e.run(state, t, dt)
+        self.wall_time[e.name] += time.perf_counter() - start
+        self.calls[e.name] += 1
+
+    def run_phases(self, state, t: float, dt: float, phases=RATE_PHASES) -> None:
+        for phase in phases:
+            for e in self.by_phase.get(phase, ()):
+                self.run_effect(e, state, t, dt)
+
+    def advance(self, state, t: float, dt: float) -> None:
+        """One time step: the integrator (which calls the rate phases), then after_step."""
+        for e in self.by_phase.get("integrate", ()):
+            self.run_effect(e, state, t, dt)
+        self.run_phases(state, t + dt, dt, ("after_step",))
+
+    def max_time_step(self, state) -> float:
+        return min((e.max_time_step(state) for e in self.effects), default=float("inf"))
+
+
+def compose(case: dict, program: str) -> Step:
+    """Build the step of ``program`` from the effects the case names, in phase order."""
+    _load_catalogues()
+    chosen = [EFFECTS[n] for n in case["effects"] if EFFECTS[n].program in (program, "both")]
+    chosen.sort(key=lambda cls: PHASES.index(cls.phase))  # stable: file order within a phase
+    integrators = [c.name for c in chosen if c.phase == "integrate"]
+    if len(integrators) > 1:
+        raise CaseError(case.get("_file"), "effects",
+                        f"{program} program has several integrators: {', '.join(integrators)}")
+    return Step([cls(case["effects"][cls.name], case) for cls in chosen])
