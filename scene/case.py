@@ -136,10 +136,10 @@ def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
 
 def programs(case: dict) -> list[str]:
     """Which programs a case starts: 'particle' when it has particles, 'fem' when it has a structure."""
-    from particle_code.schema import has_particles
+    from particle_code.schema import loads_interface
 
     out = []
-    if has_particles(case):
+    if loads_interface(case):
         out.append("particle")
     if case.get("structure") is not None:
         out.append("fem")

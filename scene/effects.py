@@ -14,10 +14,12 @@ under that name; it declares
 - ``needs``: case sections that must be present (``"fluid"``, ``"granular"``...).
 
 ``compose`` turns the effect tables of a case into a ``Step``: the effect objects
-in phase order.  The integrator (itself the single effect of phase
-``"integrate"``) calls ``Step.run_phases`` for the rate phases; every call is
-counted and timed per effect, so a run can report what each effect cost and an
-effect that is off costs nothing.
+in phase order.  One step (``Step.advance``) zeroes the accumulators, evaluates
+the rate phases once (neighbours, density, pressure, forces), runs the
+``"integrate"`` effects (one per particle set: each advances its own set with the
+rates just computed) and then the ``"after_step"`` effects.  Every call is counted
+and timed per effect, so a run can report what each effect cost and an effect
+that is off costs nothing.
 """
 from __future__ import annotations
 
@@ -27,15 +29,15 @@ from typing import ClassVar
 
 from .schema import CaseError, Param
 
-# Order of the phases of one step. Rate phases are evaluated by the integrator
-# (possibly several times a step); "integrate" advances the state; "after_step"
-# runs once per step after it (e.g. wall motion, diagnostics that change state).
+# Order of the phases of one step. Rate phases are evaluated once a step;
+# "integrate" advances each particle set with them; "after_step" runs after the
+# update (wall motion, shifting, constraints).
 PHASES = (
     "neighbours",      # cell lists, wall-distance queries
     "density",         # density / volume, wall weights
     "pressure",        # equation of state or pressure solve
     "forces",          # additive accelerations, forces and torques into one accumulator
-    "integrate",       # exactly one per program: advances positions and velocities
+    "integrate",       # one per particle set: advances its positions and velocities
     "after_step",      # wall motion, shifting, constraints applied after the update
 )
 RATE_PHASES = ("neighbours", "density", "pressure", "forces")
@@ -158,9 +160,9 @@ class Step:
                 self.run_effect(e, state, t, dt)
 
     def advance(self, state, t: float, dt: float) -> None:
-        """One time step: the integrator (which calls the rate phases), then after_step."""
-        for e in self.by_phase.get("integrate", ()):
-            self.run_effect(e, state, t, dt)
+        """One time step from t to t + dt: rates at t, integration, then after_step."""
+        state.zero_accumulators()
+        self.run_phases(state, t, dt, RATE_PHASES + ("integrate",))
         self.run_phases(state, t + dt, dt, ("after_step",))
 
     def max_time_step(self, state) -> float:
@@ -172,8 +174,4 @@ def compose(case: dict, program: str) -> Step:
     _load_catalogues()
     chosen = [EFFECTS[n] for n in case["effects"] if EFFECTS[n].program in (program, "both")]
     chosen.sort(key=lambda cls: PHASES.index(cls.phase))  # stable: file order within a phase
-    integrators = [c.name for c in chosen if c.phase == "integrate"]
-    if len(integrators) > 1:
-        raise CaseError(case.get("_file"), "effects",
-                        f"{program} program has several integrators: {', '.join(integrators)}")
     return Step([cls(case["effects"][cls.name], case) for cls in chosen])

@@ -1,0 +1,38 @@
+"""The ``[coupling]`` section: how the particle and structure programs exchange.
+
+A case with a ``[coupling]`` section runs both programs side by side; the
+sequential-staggered scheme exchanges interface forces and displacements every
+coupling step ``dt``.  Scheme, step and tolerances live here, in the case file
+(as preCICE keeps them in its one configuration file).
+"""
+from __future__ import annotations
+
+from scene.schema import CaseError, Choice, Float, Int, Section
+
+SECTIONS = {
+    "coupling": Section(optional=True, doc="two-way coupling of particles and structure", fields={
+        "scheme": Choice(default="sequential_staggered", choices=("sequential_staggered",),
+                         doc="particles advance with the walls where they are, then the structure with their forces"),
+        "dt": Float(positive=True, unit="s",
+                    doc="coupling step = structural time step; the particle side takes sub-steps within it"),
+        "checkpoint_interval": Int(default=None, min=1, doc="write a checkpoint every this many coupling steps"),
+        "receive_timeout": Float(default=30.0, positive=True, unit="s",
+                                 doc="a partner silent this long is taken as dead and the job ends"),
+    }),
+}
+
+
+def check_case(case: dict, file: str | None) -> None:
+    from particle_code.schema import loads_interface
+
+    if case.get("coupling") is None:
+        if loads_interface(case) and case.get("structure") is not None:
+            raise CaseError(file, "coupling", "missing; a case with particles and a [structure] couples them: "
+                            "add [coupling] with dt")
+        return
+
+    if not loads_interface(case) or case.get("structure") is None:
+        raise CaseError(file, "coupling", "needs a [structure] and particles ([fluid], [granular]) "
+                        "or [effects.prescribed_load] to load it")
+    if case["coupling"]["dt"] > case["time"]["end"]:
+        raise CaseError(file, "coupling.dt", f"{case['coupling']['dt']:g} s is longer than time.end")

@@ -1,0 +1,17 @@
+"""python -m particle_code CASE [--out DIR] [--set key=value ...] [--progress MODE]"""
+import sys
+
+from scene.cli import program_main
+
+
+def run(case, out_dir, progress):
+    if case.get("coupling") is not None:
+        from coupling.sides import run_particle_side
+
+        return run_particle_side(case, out_dir, progress)
+    from .program import run_case
+
+    return run_case(case, out_dir, progress)
+
+
+sys.exit(program_main("particle", run))

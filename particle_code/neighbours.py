@@ -1,0 +1,366 @@
+"""Uniform cell grid for neighbour search (2D and 3D), built by counting sort.
+
+The grid covers the bounding box of the points with cubic cells of edge
+``cell_size`` (the kernel support for SPH, the largest contact distance for DEM),
+so every neighbour of a point within ``cell_size`` lies in its own cell or one of
+the 3^dim adjacent ones.  ``build_cell_list`` returns
+
+- ``order``: point indices sorted by cell (stable counting sort, O(N));
+- ``cell_start``: for linear cell c, its points are ``order[cell_start[c]:cell_start[c+1]]``;
+- ``cell_of``: linear cell index of each point;
+- ``grid``: (origin (3,), cell_size, nx, ny, nz) as a tuple of arrays/scalars.
+
+Pair kernels loop in gather form over ``adjacent_cells``; permuting the particle
+arrays by ``order`` (``ParticleSet.permute``) keeps neighbours close in memory.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+# A grid far larger than the point count means points have flown apart
+# (an instability or a leak); refuse rather than allocate gigabytes.
+MAX_CELLS_PER_POINT = 64
+
+
+class GridTooLarge(RuntimeError):
+    pass
+
+
+@njit(cache=True)
+def _bounds(positions):
+    n, dim = positions.shape
+    lo = np.full(3, 0.0)
+    hi = np.full(3, 0.0)
+    for k in range(dim):
+        lo[k] = np.inf
+        hi[k] = -np.inf
+    for i in range(n):
+        for k in range(dim):
+            x = positions[i, k]
+            if x < lo[k]:
+                lo[k] = x
+            if x > hi[k]:
+                hi[k] = x
+    return lo, hi
+
+
+@njit(cache=True, parallel=True)
+def _cell_indices(positions, origin, cell_size, nx, ny, nz):
+    n, dim = positions.shape
+    cell_of = np.empty(n, dtype=np.int64)
+    inv = 1.0 / cell_size
+    for i in prange(n):
+        ix = int((positions[i, 0] - origin[0]) * inv)
+        iy = int((positions[i, 1] - origin[1]) * inv)
+        iz = int((positions[i, 2] - origin[2]) * inv) if dim == 3 else 0
+        ix = min(ix, nx - 1)
+        iy = min(iy, ny - 1)
+        iz = min(iz, nz - 1)
+        cell_of[i] = (iz * ny + iy) * nx + ix
+    return cell_of
+
+
+@njit(cache=True)
+def _counting_sort(cell_of, ncells):
+    n = cell_of.shape[0]
+    cell_start = np.zeros(ncells + 1, dtype=np.int64)
+    for i in range(n):
+        cell_start[cell_of[i] + 1] += 1
+    for c in range(ncells):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return order, cell_start
+
+
+def build_cell_list(positions: np.ndarray, cell_size: float):
+    """Cell list of ``positions`` (N, dim) with cells of edge ``cell_size`` (m)."""
+    if not cell_size > 0:
+        raise ValueError(f"cell_size must be > 0, got {cell_size}")
+    n, dim = positions.shape
+    if n == 0:
+        origin = np.zeros(3)
+        return np.empty(0, np.int64), np.zeros(2, np.int64), np.empty(0, np.int64), (origin, cell_size, 1, 1, 1)
+    lo, hi = _bounds(positions)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise FloatingPointError("non-finite particle positions")
+    counts = np.ones(3, dtype=np.int64)
+    counts[:dim] = np.floor((hi[:dim] - lo[:dim]) / cell_size).astype(np.int64) + 1
+    ncells = int(np.prod(counts))
+    if ncells > MAX_CELLS_PER_POINT * n + 1_000_000:
+        raise GridTooLarge(
+            f"points spread over {hi[:dim] - lo[:dim]} m need {ncells} cells of {cell_size} m "
+            f"for {n} points: particles have flown apart")
+    nx, ny, nz = int(counts[0]), int(counts[1]), int(counts[2])
+    cell_of = _cell_indices(positions, lo, cell_size, nx, ny, nz)
+    order, cell_start = _counting_sort(cell_of, ncells)
+    return order, cell_start, cell_of, (lo, float(cell_size), nx, ny, nz)
+
+
+@njit(cache=True)
+def adjacent_cells(c, nx, ny, nz, out):
+    """Write the linear indices of cell ``c`` and its neighbours (up to 27) into ``out``; return the count."""
+    ix = c % nx
+    iy = (c // nx) % ny
+    iz = c // (nx * ny)
+    m = 0
+    for dz in range(-1, 2):
+        jz = iz + dz
+        if jz < 0 or jz >= nz:
+            continue
+        for dy in range(-1, 2):
+            jy = iy + dy
+            if jy < 0 or jy >= ny:
+                continue
+            for dx in range(-1, 2):
+                jx = ix + dx
+                if jx < 0 or jx >= nx:
+                    continue
+                out[m] = (jz * ny + jy) * nx + jx
+                m += 1
+    return m
+
+
+@njit(cache=True, parallel=True)
+def count_neighbours(positions, radius, order, cell_start, cell_of, nx, ny, nz):
+    """Number of other points within ``radius`` of each point (a diagnostic and a test of the grid)."""
+    n, dim = positions.shape
+    counts = np.zeros(n, dtype=np.int64)
+    r2 = radius * radius
+    for i in prange(n):
+        cells = np.empty(27, dtype=np.int64)
+        m = adjacent_cells(cell_of[i], nx, ny, nz, cells)
+        total = 0
+        for a in range(m):
+            c = cells[a]
+            for k in range(cell_start[c], cell_start[c + 1]):
+                j = order[k]
+                if j == i:
+                    continue
+                d2 = 0.0
+                for q in range(dim):
+                    d = positions[i, q] - positions[j, q]
+                    d2 += d * d
+                if d2 < r2:
+                    total += 1
+        counts[i] = total
+    return counts
+
+
+# ---------------------------------------------------------------------------
+# Shared grids (several point sets on one grid), periodic axes, precomputed
+# neighbour cells and per-particle neighbour lists.  Used by the SPH effects;
+# build_cell_list / adjacent_cells above stay as they are for DEM.
+# ---------------------------------------------------------------------------
+
+
+class Grid:
+    """A uniform grid of ``counts`` cells of edge ``cell_size[k]`` (m) from ``origin``.
+
+    On a periodic axis (``period[k] > 0``, m) the grid spans exactly one period
+    with ``counts[k] = floor(period / cutoff)`` cells (each at least ``cutoff``
+    wide) and the neighbour cells wrap around; the image shift of each
+    neighbour cell is in ``nbr_shift``.  ``nbr_cells[c, :nbr_count[c]]`` are the
+    cells adjacent to ``c`` (itself included), precomputed once per grid shape.
+    """
+
+    def __init__(self, origin, cell_size, counts, period):
+        self.origin = np.ascontiguousarray(origin, dtype=np.float64)
+        self.cell_size = np.ascontiguousarray(cell_size, dtype=np.float64)
+        self.counts = np.ascontiguousarray(counts, dtype=np.int64)
+        self.period = np.ascontiguousarray(period, dtype=np.float64)
+        self.ncells = int(np.prod(self.counts))
+        self.nbr_cells, self.nbr_count, self.nbr_shift = _neighbour_cells(self.counts, self.period)
+
+    def same_shape(self, counts, period) -> bool:
+        return np.array_equal(self.counts, counts) and np.array_equal(self.period, period)
+
+
+@njit(cache=True)
+def _neighbour_cells(counts, period):
+    nx, ny, nz = counts[0], counts[1], counts[2]
+    ncells = nx * ny * nz
+    cells = np.full((ncells, 27), -1, dtype=np.int64)
+    count = np.zeros(ncells, dtype=np.int64)
+    shift = np.zeros((ncells, 27, 3))
+    n_axis = np.array([nx, ny, nz])
+    for c in range(ncells):
+        idx = np.array([c % nx, (c // nx) % ny, c // (nx * ny)])
+        m = 0
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    d = (dx, dy, dz)
+                    ok = True
+                    j = np.zeros(3, dtype=np.int64)
+                    s = np.zeros(3)
+                    for k in range(3):
+                        jk = idx[k] + d[k]
+                        if jk < 0 or jk >= n_axis[k]:
+                            if period[k] > 0.0 and n_axis[k] >= 3:
+                                # The image of the wrapped cell lies one period away.
+                                s[k] = period[k] if jk >= n_axis[k] else -period[k]
+                                jk = jk % n_axis[k]
+                            else:
+                                ok = False
+                        elif d[k] != 0 and n_axis[k] == 1:
+                            ok = False
+                        j[k] = jk
+                    if ok:
+                        cells[c, m] = (j[2] * ny + j[1]) * nx + j[0]
+                        for k in range(3):
+                            shift[c, m, k] = s[k]
+                        m += 1
+        count[c] = m
+    return cells, count, shift
+
+
+def make_grid(point_sets, cutoff: float, periodic_origin=None, period=None, previous: Grid | None = None) -> Grid:
+    """A grid covering all ``point_sets`` ((N, dim) arrays) with cells >= ``cutoff`` (m).
+
+    ``period[k] > 0`` makes axis k periodic over [periodic_origin[k], +period[k]).
+    ``previous`` is reused (with its neighbour-cell tables) when the shape agrees.
+    """
+    if not cutoff > 0:
+        raise ValueError(f"cutoff must be > 0, got {cutoff}")
+    dim = point_sets[0].shape[1]
+    lo = np.full(3, 0.0)
+    hi = np.full(3, 0.0)
+    lo[:dim], hi[:dim] = np.inf, -np.inf
+    total = 0
+    for p in point_sets:
+        if p.shape[0] == 0:
+            continue
+        total += p.shape[0]
+        a, b = _bounds(p)
+        lo[:dim] = np.minimum(lo[:dim], a[:dim])
+        hi[:dim] = np.maximum(hi[:dim], b[:dim])
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise FloatingPointError("non-finite particle positions")
+    per = np.zeros(3)
+    if period is not None:
+        per[:dim] = period
+    size = np.full(3, float(cutoff))
+    counts = np.ones(3, dtype=np.int64)
+    for k in range(dim):
+        if per[k] > 0:
+            if per[k] < 3 * cutoff:
+                raise ValueError(f"periodic length {per[k]} m on axis {k} is shorter than 3 cut-offs "
+                                 f"({3 * cutoff} m); the minimum image would be ambiguous")
+            lo[k] = periodic_origin[k]
+            counts[k] = max(int(np.floor(per[k] / cutoff)), 1)
+            size[k] = per[k] / counts[k]
+        else:
+            counts[k] = int(np.floor((hi[k] - lo[k]) / cutoff)) + 1
+    ncells = int(np.prod(counts))
+    if ncells > MAX_CELLS_PER_POINT * total + 1_000_000:
+        raise GridTooLarge(
+            f"points spread over {hi[:dim] - lo[:dim]} m need {ncells} cells of {cutoff} m "
+            f"for {total} points: particles have flown apart")
+    if previous is not None and previous.same_shape(counts, per):
+        previous.origin = lo.copy()
+        previous.cell_size = size
+        return previous
+    return Grid(lo, size, counts, per)
+
+
+@njit(cache=True, parallel=True)
+def cell_indices(positions, origin, cell_size, counts):
+    """Linear cell index of each point; points outside the grid go to its border cells."""
+    n, dim = positions.shape
+    out = np.empty(n, dtype=np.int64)
+    for i in prange(n):
+        c = 0
+        stride = 1
+        for k in range(dim):
+            ik = int(np.floor((positions[i, k] - origin[k]) / cell_size[k]))
+            ik = min(max(ik, 0), counts[k] - 1)
+            c += ik * stride
+            stride *= counts[k]
+        out[i] = c
+    return out
+
+
+class CellList:
+    """Points of one set on a ``Grid``: ``order``, ``cell_start``, ``cell_of`` (as in ``build_cell_list``)."""
+
+    def __init__(self, positions: np.ndarray, grid: Grid):
+        self.grid = grid
+        self.cell_of = cell_indices(positions, grid.origin, grid.cell_size, grid.counts)
+        self.order, self.cell_start = _counting_sort(self.cell_of, grid.ncells)
+
+
+@njit(cache=True, parallel=True)
+def _count_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max, exclude_self):
+    n, dim = xd.shape
+    counts = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        c = cell_of_d[i]
+        total = 0
+        for a in range(nbr_count[c]):
+            cc = nbr_cells[c, a]
+            for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
+                j = order_s[k]
+                if exclude_self and j == i:
+                    continue
+                d2 = 0.0
+                for q in range(dim):
+                    d = xd[i, q] - xs[j, q] - nbr_shift[c, a, q]
+                    d2 += d * d
+                if d2 < r2max:
+                    total += 1
+        counts[i] = total
+    return counts
+
+
+@njit(cache=True, parallel=True)
+def _fill_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+                exclude_self, start, pairs):
+    n, dim = xd.shape
+    for i in prange(n):
+        c = cell_of_d[i]
+        m = start[i]
+        for a in range(nbr_count[c]):
+            cc = nbr_cells[c, a]
+            for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
+                j = order_s[k]
+                if exclude_self and j == i:
+                    continue
+                d2 = 0.0
+                for q in range(dim):
+                    d = xd[i, q] - xs[j, q] - nbr_shift[c, a, q]
+                    d2 += d * d
+                if d2 < r2max:
+                    pairs[m] = j
+                    m += 1
+
+
+class PairList:
+    """Neighbours within ``cutoff`` of each destination point among the source points (CSR).
+
+    The neighbours of destination i are ``pairs[start[i]:start[i+1]]`` (indices
+    into the source set).  Built in two race-free parallel passes (count, fill);
+    cost linear in the number of points at fixed density.  Pair kernels then
+    visit only true neighbours (about 15 % of the 27-cell candidates in 3D),
+    however many effects loop over them in a step.
+    """
+
+    def __init__(self, dest: np.ndarray, dest_cells: CellList, source: np.ndarray, source_cells: CellList,
+                 cutoff: float, same_set: bool):
+        g = dest_cells.grid
+        args = (dest, dest_cells.cell_of, source, source_cells.order, source_cells.cell_start,
+                g.nbr_cells, g.nbr_count, g.nbr_shift, cutoff * cutoff, same_set)
+        counts = _count_pairs(*args)
+        self.start = np.zeros(dest.shape[0] + 1, dtype=np.int64)
+        np.cumsum(counts, out=self.start[1:])
+        self.pairs = np.empty(int(self.start[-1]), dtype=np.int32 if source.shape[0] < 2**31 else np.int64)
+        _fill_pairs(*args, self.start, self.pairs)
+
+    @property
+    def count(self) -> int:
+        return int(self.pairs.shape[0])

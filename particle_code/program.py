@@ -1,0 +1,231 @@
+"""The particle program's driver: state, time-step control and the run loop.
+
+``Simulation`` builds the particle sets and walls a case declares, composes the
+step from the case's effects (``scene.effects.compose``), allocates exactly the
+fields those effects declare, and advances in time.  The driver owns time-step
+control: a fixed ``time.dt`` or ``time.cfl`` times the smallest stability limit
+the active effects report.  It samples probes, writes snapshots and the summary
+fragment; what the physics does is in the effects.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from scene.case import load_case
+from scene.effects import compose
+from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
+
+from .fields import ACCUMULATORS
+
+
+class SimulationFailed(RuntimeError):
+    """The run cannot go on (non-finite state, particles escaped, ...); the message says why."""
+
+
+class ParticleState:
+    """Everything the effects read and write: particle sets, walls, time."""
+
+    def __init__(self, case: dict):
+        self.case = case
+        self.dim = case["case"]["dimension"]
+        self.t = 0.0
+        self.steps = 0
+        self.fluid = None
+        self.grains = None
+        self.walls = None
+        self.interface = None  # InterfacePatches of a coupled run
+        self.gravity = np.zeros(self.dim)
+
+    def particle_sets(self) -> list:
+        return [s for s in (self.fluid, self.grains) if s is not None]
+
+    def particle_set(self, kind: str):
+        return {"fluid": self.fluid, "grains": self.grains}.get(kind)
+
+    def zero_accumulators(self) -> None:
+        for pset in self.particle_sets():
+            for name in ACCUMULATORS:
+                if name in pset:
+                    pset[name].fill(0.0)
+        if self.interface is not None:
+            self.interface.vertex_force.fill(0.0)
+
+
+def _probe_classes() -> dict:
+    from .dem.probes import PROBE_KINDS as dem_probes
+    from .sph.probes import PROBE_KINDS as sph_probes
+
+    return {**sph_probes, **dem_probes}
+
+
+class Simulation:
+    """One particle-program run of a checked case (a dict from ``scene.case.load_case``)."""
+
+    # Checking every array every step would cost as much as a cheap effect.
+    FINITE_CHECK_INTERVAL = 20
+
+    def __init__(self, case: dict, interface=None):
+        self.case = case
+        self.state = state = ParticleState(case)
+        state.interface = interface
+        if case.get("fluid") is not None:
+            from .sph.setup import create_fluid
+
+            state.fluid = create_fluid(case)
+        if case.get("granular") is not None:
+            from .dem.setup import create_grains
+
+            state.grains = create_grains(case)
+        if case.get("walls"):
+            from .walls.schema import build_walls
+
+            state.walls = build_walls(case)
+        self.step = compose(case, "particle")
+        for kind, fields in self.step.fields().items():
+            pset = state.particle_set(kind)
+            if pset is not None:
+                pset.allocate(fields)
+        self.step.setup(state)
+        classes = _probe_classes()
+        self.probes = [(spec["name"], classes[spec["kind"]](spec, case)) for spec in case["probes"]]
+        self.dt_last = 0.0
+
+    @classmethod
+    def from_file(cls, path, overrides=()) -> "Simulation":
+        return cls(load_case(path, list(overrides)))
+
+    # -- time stepping -----------------------------------------------------
+    def time_step(self) -> float:
+        """Fixed ``time.dt``, or ``time.cfl`` times the smallest stability limit of the effects (s)."""
+        fixed = self.case["time"]["dt"]
+        limit = self.step.max_time_step(self.state)
+        if fixed is not None:
+            if fixed > limit * 1.000001:
+                raise SimulationFailed(
+                    f"time.dt = {fixed:g} s exceeds the stability limit {limit:g} s of the active effects")
+            return fixed
+        if not math.isfinite(limit):
+            raise SimulationFailed("no active effect limits the time step; set time.dt")
+        return self.case["time"]["cfl"] * limit
+
+    def advance(self, dt: float | None = None) -> float:
+        """One step; returns the step size taken (s)."""
+        state = self.state
+        dt = self.time_step() if dt is None else dt
+        self.step.advance(state, state.t, dt)
+        state.t += dt
+        state.steps += 1
+        self.dt_last = dt
+        if state.steps % self.FINITE_CHECK_INTERVAL == 0:
+            self.check_finite()
+        return dt
+
+    def check_finite(self) -> None:
+        for pset in self.state.particle_sets():
+            for name in ("position", "velocity"):
+                if name in pset and not np.all(np.isfinite(pset[name])):
+                    bad = int(np.count_nonzero(~np.isfinite(pset[name]).all(axis=-1)))
+                    raise SimulationFailed(
+                        f"{bad} {pset.kind} particles have non-finite {name} at step {self.state.steps}, "
+                        f"t = {self.state.t:.6g} s (unstable: reduce time.cfl or check the case)")
+
+    def finished(self) -> bool:
+        end = self.case["time"]["end"]
+        max_steps = self.case["time"]["max_steps"]
+        return self.state.t >= end * (1 - 1e-12) or (max_steps is not None and self.state.steps >= max_steps)
+
+    # -- a whole run ---------------------------------------------------------
+    def sample_probes(self) -> dict:
+        return {name: probe.sample(self.state, self.state.t) for name, probe in self.probes}
+
+    def run(self, out_dir: str | Path | None = None, progress: str = "none", timeseries: TimeSeries | None = None,
+            on_step=None) -> dict:
+        """Advance to ``time.end``; write outputs into ``out_dir`` when given; return the summary."""
+        case, state = self.case, self.state
+        t_end = case["time"]["end"]
+        series = timeseries or TimeSeries()
+        for name, probe in self.probes:
+            series.declare(name, probe.unit, getattr(probe, "doc", ""))
+        snapshots = None
+        last_snap = -1
+        if out_dir is not None:
+            out_dir = Path(out_dir)
+            out_dir.mkdir(parents=True, exist_ok=True)
+            snapshots = ParticleSnapshots(out_dir, state.dim)
+            snapshots.write(state.steps, state.t, state.particle_sets())
+            last_snap = state.steps
+        snap_dt = case["output"]["snapshot_interval"]
+        probe_dt = case["output"]["probe_interval"]
+        next_snap = snap_dt if snap_dt else math.inf
+        next_probe = 0.0
+        bar = Progress(t_end, progress, label=f"particle {case['case']['name']}")
+        start = time.perf_counter()
+        try:
+            while True:
+                if self.probes and (probe_dt is None or state.t >= next_probe * (1 - 1e-12)):
+                    series.sample(state.t, self.sample_probes())
+                    next_probe = state.t + (probe_dt or 0.0)
+                if self.finished():
+                    break
+                dt = self.time_step()
+                if t_end - state.t < dt:
+                    dt = t_end - state.t  # land on time.end exactly
+                self.advance(dt)
+                if on_step is not None:
+                    on_step(self)
+                if snapshots is not None and state.t >= next_snap * (1 - 1e-12):
+                    snapshots.write(state.steps, state.t, state.particle_sets())
+                    last_snap = state.steps
+                    next_snap += snap_dt
+                bar.update(state.t, state.steps)
+            self.check_finite()
+            if snapshots is not None and last_snap != state.steps:
+                snapshots.write(state.steps, state.t, state.particle_sets())
+        finally:
+            bar.close()
+            self.wall_time = time.perf_counter() - start
+            if out_dir is not None:
+                series.write(out_dir / ".timeseries.particle.h5")
+        self.timeseries = series
+        return self.summary("ok")
+
+    def summary(self, status: str, error: str | None = None) -> dict:
+        out = {
+            "program": "particle",
+            "status": status,
+            "effects": self.step.names,
+            "effect_calls": dict(self.step.calls),
+            "effect_wall_time_s": {k: round(v, 6) for k, v in self.step.wall_time.items()},
+            "steps": self.state.steps,
+            "t_end": self.state.t,
+            "dt_last": self.dt_last,
+            "wall_time_s": round(getattr(self, "wall_time", 0.0), 6),
+            "particles": {p.kind: p.count for p in self.state.particle_sets()},
+            "ranks": {"particle": 1},
+            "version": VERSION,
+        }
+        if self.state.walls is not None:
+            out["particles"]["wall_cells"] = int(len(self.state.walls.cells))
+        if error:
+            out["error"] = error
+        return out
+
+
+def run_case(case: dict, out_dir: Path, progress: str) -> int:
+    """Run a case as the particle program; write the summary fragment; return the exit code."""
+    sim = None
+    try:
+        sim = Simulation(case)
+        summary = sim.run(out_dir, progress=progress)
+        code = 0
+    except (SimulationFailed, FloatingPointError, RuntimeError, ValueError) as err:
+        summary = sim.summary("failed", f"{type(err).__name__}: {err}") if sim else {
+            "program": "particle", "status": "failed", "error": f"{type(err).__name__}: {err}",
+            "ranks": {"particle": 1}}
+        code = 1
+    write_fragment(out_dir, "particle", summary)
+    return code

@@ -1,0 +1,44 @@
+"""Particle-side sections of a case file, gathered from the effect families.
+
+``sph/schema.py`` declares ``[fluid]``, ``dem/schema.py`` declares ``[granular]``
+(and rigid bodies), ``walls/schema.py`` declares ``[[walls]]``; each family also
+declares the probe kinds it offers.  ``[[probes]]`` is one list whose ``kind``
+selects among them.
+"""
+from __future__ import annotations
+
+from scene.schema import SectionList, Text
+
+from .dem import schema as dem
+from .sph import schema as sph
+from .walls import schema as walls
+
+PROBE_VARIANTS = {**sph.PROBES, **dem.PROBES}
+
+SECTIONS = {
+    **sph.SECTIONS,
+    **dem.SECTIONS,
+    **walls.SECTIONS,
+    "probes": SectionList(default=[], kind_key="kind", variants=PROBE_VARIANTS,
+                          fields={"name": Text(doc="dataset name in timeseries.h5")},
+                          doc="monitored quantities written to timeseries.h5"),
+}
+
+
+def has_particles(case: dict) -> bool:
+    return case.get("fluid") is not None or case.get("granular") is not None
+
+
+def loads_interface(case: dict) -> bool:
+    """Whether the particle program has work: particles, or a prescribed load on the interface."""
+    return has_particles(case) or "prescribed_load" in case["effects"]
+
+
+def check_case(case: dict, file: str | None) -> None:
+    for family in (sph, dem, walls):
+        family.check_case(case, file)
+    names = [p["name"] for p in case["probes"]]
+    for i, name in enumerate(names):
+        if names.index(name) != i:
+            from scene.schema import CaseError
+            raise CaseError(file, f"probes[{i}].name", f"probe name {name!r} is used twice")

@@ -1,0 +1,50 @@
+"""Command-line entry shared by the two programs: arguments, case checking, exit codes.
+
+Exit codes (the run contract): 0 ok, 2 bad input (nothing written), 1 failure
+during the run (``summary.json`` says ``failed`` and why).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .case import load_case
+from .records import default_out_dir
+from .schema import CaseError
+
+
+def program_arguments(prog: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog)
+    p.add_argument("case", help="case file (TOML)")
+    p.add_argument("--out", default=None, help="results folder (default results/<case name>)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case value, e.g. --set fluid.spacing=0.01 (repeatable)")
+    p.add_argument("--progress", default=None, choices=("auto", "bar", "log", "none"),
+                   help="progress display (default: output.progress of the case)")
+    return p
+
+
+def checked_case(path: str, overrides: list[str]) -> dict:
+    """The checked case, or exit 2 with the message on stderr."""
+    try:
+        return load_case(path, overrides)
+    except CaseError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+def program_main(program: str, run_case, argv=None) -> int:
+    args = program_arguments(f"python -m {program}_code").parse_args(argv)
+    case = checked_case(args.case, args.overrides)
+    out_dir = Path(args.out) if args.out else default_out_dir(case)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    progress = args.progress or case["output"]["progress"]
+    code = run_case(case, out_dir, progress)
+    if case.get("coupling") is None:
+        # run alone (not through scripts/run): the program's results are the run's
+        from .records import merge_summaries, merge_timeseries
+
+        merge_timeseries(out_dir, [program])
+        merge_summaries(out_dir, [program], case)
+    return code
