@@ -3,14 +3,23 @@
 Coupling step n covers [t_n, t_{n+1}], t_n = n dt_c:
 
 - particle side: advance the particles over the step in sub-steps (walls where
-  the structure last put them), summing the impulse of the vertex forces; send
-  FORCES(n) = impulse / dt_c, so the impulse handed to the structure is exact;
+  the structure last put them), summing the impulse of the interface loads; send
+  FORCES(n) = impulse / elapsed time, so the impulse handed to the structure is
+  exact;
 - structure side: advance one Newmark step to t_{n+1} under those forces; send
   MOTION(n) = vertex displacements and velocities at t_{n+1};
 - particle side: move the patches; next step.
 
-After the last step the particle side sends STOP.  An exception on either side
-writes that side's summary as failed and aborts the whole job (no hang).
+After the last step the particle side sends STOP.  With P particle ranks, each
+rank owns a contiguous block of interface triangles; the leader gathers the
+per-triangle loads in triangle order, so the forces sent do not depend on P.
+An exception on either side writes that side's summary as failed and aborts the
+whole job (no hang).
+
+Checkpoints: every ``coupling.checkpoint_interval`` coupling steps both sides
+write ``checkpoint/particle.h5`` and ``checkpoint/fem.npz`` at the same step;
+``--restart DIR`` continues from them (the handshake checks both sides restart
+from the same step) and the continued run equals an uninterrupted one.
 
 Fault drills: the environment variable ``SLAMSIM_INJECT_FAULT=SIDE:KIND:STEP``
 (SIDE ``particle`` or ``fem``, KIND ``exception`` or ``nan``) makes that side
@@ -25,18 +34,19 @@ import time
 import traceback
 from pathlib import Path
 
+import h5py
 import numpy as np
 
-from scene.records import TimeSeries, VERSION, write_fragment
+from scene.records import Progress, TimeSeries, VERSION, write_fragment
 
 from .link import FORCES, MOTION, PROTOCOL_VERSION, STOP, CouplingError, abort, connect, coupling_hash
 
 
-def handshake_info(case: dict) -> dict:
+def handshake_info(case: dict, restart_step: int) -> dict:
     c = case["coupling"]
     return {"protocol": PROTOCOL_VERSION, "version": VERSION, "case": case["case"]["name"],
             "coupling_hash": coupling_hash(case), "dt": c["dt"], "steps": coupling_steps(case),
-            "scheme": c["scheme"]}
+            "scheme": c["scheme"], "restart_step": restart_step}
 
 
 def coupling_steps(case: dict) -> int:
@@ -63,36 +73,74 @@ def _fail(program: str, out_dir: Path, summary: dict, err: BaseException) -> Non
     abort(message)
 
 
-def run_particle_side(case: dict, out_dir: Path, progress: str) -> int:
-    from particle_code.interface import InterfacePatches
+def _checkpoint_due(case: dict, step: int) -> bool:
+    k = case["coupling"]["checkpoint_interval"]
+    return k is not None and (step + 1) % k == 0
+
+
+def _series_state(series: TimeSeries) -> dict:
+    return {"time": np.asarray(series.time), **{n: np.asarray(v) for n, v in series.values.items()}}
+
+
+def _restore_series(series: TimeSeries, saved: dict) -> None:
+    series.time = list(saved["time"])
+    for name in series.values:
+        series.values[name] = list(saved[name])
+
+
+def _owned_block(n: int, rank: int, size: int) -> slice:
+    """Contiguous block of n items for rank of size (the first n % size ranks get one more)."""
+    q, r = divmod(n, size)
+    lo = rank * q + min(rank, r)
+    return slice(lo, lo + q + (1 if rank < r else 0))
+
+
+# ----------------------------------------------------------------------------- particle side
+def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | None = None) -> int:
+    from particle_code.interface import InterfacePatches, vertex_forces
     from particle_code.program import Simulation
-    from scene.records import Progress
 
     out_dir = Path(out_dir)
     summary = {"program": "particle", "status": "failed", "ranks": {"particle": 1}}
-    link = None
-    step = 0
     try:
         link = connect("particle", case["coupling"]["receive_timeout"])
-        link.handshake(handshake_info(case))
-        vertices = link.recv_array((3,), what="interface vertices")
-        triangles = link.recv_array((3,), what="interface triangles").astype(np.int64)
-        nv = len(vertices)
+        local = link.local
+        saved = _read_particle_checkpoint(restart) if restart else None
+        first = saved["step"] if saved else 0
+        if link.leader:
+            link.handshake(handshake_info(case, first))
+            vertices = link.recv_array((3,), what="interface vertices")
+            triangles = link.recv_array((3,), what="interface triangles").astype(np.int64)
+        else:
+            vertices = triangles = None
+        vertices, triangles = local.bcast((vertices, triangles), root=0)
+        if local.size > 1 and (case.get("fluid") is not None or case.get("granular") is not None):
+            raise CouplingError("particle side: particles on several ranks need the domain decomposition, "
+                                "which is not built yet; run with --particle-ranks 1")
+        nv, nt = len(vertices), len(triangles)
         link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
-        sim = Simulation(case, interface=InterfacePatches(vertices, triangles))
-        state, patches = sim.state, sim.state.interface
+        blocks = [_owned_block(nt, r, local.size) for r in range(local.size)]
+        patches = InterfacePatches(vertices, triangles, blocks[local.rank])
+        sim = Simulation(case, interface=patches)
+        state = sim.state
         dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
-        impulse = np.zeros((nv, 3))
+        impulse = np.zeros_like(patches.triangle_load)
+        gathered = np.zeros((nt, 3, 3)) if link.leader else None
+        counts = [3 * 3 * (b.stop - b.start) for b in blocks]
         motion = np.zeros(6 * nv)
         series = TimeSeries()
         series.declare("interface_force", "N", "total force of the particles on the interface (x, y, z)")
         series.declare("interface_moment", "N m", "total moment about the origin of the interface forces")
         for name, probe in sim.probes:
             series.declare(name, probe.unit, getattr(probe, "doc", ""))
-        bar = Progress(case["time"]["end"], progress, label=f"particle {case['case']['name']}")
+        if saved:
+            _restore_particles(sim, saved)
+            _restore_series(series, saved["series"])
+        bar = Progress(case["time"]["end"], progress if link.leader else "none",
+                       label=f"particle {case['case']['name']}")
         start = time.perf_counter()
         exchange_time = 0.0
-        for step in range(n_steps):
+        for step in range(first, n_steps):
             t1 = (step + 1) * dt_c
             impulse.fill(0.0)
             elapsed, substeps = 0.0, 0
@@ -100,32 +148,42 @@ def run_particle_side(case: dict, out_dir: Path, progress: str) -> int:
                 limit = sim.step.max_time_step(state)
                 dt = min(case["time"]["dt"] or case["time"]["cfl"] * limit, t1 - state.t)
                 sim.advance(dt)
-                impulse += patches.vertex_force * dt
+                impulse += patches.triangle_load * dt
                 elapsed += dt
                 substeps += 1
             state.t = t1  # the sub-steps land on t1 up to round-off
-            # the mean force over the step carries its impulse; one sub-step is its own mean
-            forces = patches.vertex_force.copy() if substeps == 1 else impulse / elapsed
-            _injected_fault("particle", step, forces)
+            # the mean load over the step carries its impulse; one sub-step is its own mean
+            mean = patches.triangle_load if substeps == 1 else impulse / elapsed
             t0 = time.perf_counter()
-            link.send(FORCES, step, t1, forces)
-            if link.receive(MOTION, step, t1, motion) == STOP:
-                raise CouplingError(f"particle side: the structure stopped at coupling step {step}")
+            local.Gatherv(np.ascontiguousarray(mean), [gathered, counts] if link.leader else None, root=0)
+            if link.leader:
+                forces = vertex_forces(triangles, gathered, nv)
+                _injected_fault("particle", step, forces)
+                link.send(FORCES, step, t1, forces)
+                if link.receive(MOTION, step, t1, motion) == STOP:
+                    raise CouplingError(f"particle side: the structure stopped at coupling step {step}")
+            local.Bcast(motion, root=0)
             exchange_time += time.perf_counter() - t0
             m = motion.reshape(2, nv, 3)
             patches.move(m[0], m[1])
-            x = patches.vertices
-            series.sample(t1, {"interface_force": forces.sum(axis=0),
-                               "interface_moment": np.cross(x, forces).sum(axis=0),
-                               **sim.sample_probes()})
+            if link.leader:
+                series.sample(t1, {"interface_force": forces.sum(axis=0),
+                                   "interface_moment": np.cross(patches.vertices, forces).sum(axis=0),
+                                   **sim.sample_probes()})
+                if _checkpoint_due(case, step):
+                    _write_particle_checkpoint(out_dir, step + 1, sim, series)
             bar.update(t1, step + 1)
-        link.send(STOP, n_steps, state.t)
+        if link.leader:
+            link.send(STOP, n_steps, state.t)
         bar.close()
         sim.wall_time = time.perf_counter() - start
+        if not link.leader:
+            return 0
         series.write(out_dir / ".timeseries.particle.h5")
         summary = sim.summary("ok")
-        summary["coupling"] = {"steps": n_steps, "dt": dt_c, "interface_vertices": nv,
-                               "exchange_wall_time_s": round(exchange_time, 6)}
+        summary["ranks"] = {"particle": local.size}
+        summary["coupling"] = {"steps": n_steps, "first_step": first, "dt": dt_c, "interface_vertices": nv,
+                               "interface_triangles": nt, "exchange_wall_time_s": round(exchange_time, 6)}
         write_fragment(out_dir, "particle", summary)
         return 0
     except BaseException as err:  # noqa: BLE001 - every fault must end the whole job
@@ -133,15 +191,54 @@ def run_particle_side(case: dict, out_dir: Path, progress: str) -> int:
         return 1
 
 
-def run_structure_side(case: dict, out_dir: Path, progress: str) -> int:
+def _write_particle_checkpoint(out_dir: Path, step: int, sim, series: TimeSeries) -> None:
+    folder = out_dir / "checkpoint"
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / "particle.h5.tmp"
+    with h5py.File(tmp, "w") as f:
+        f.attrs.update(step=step, t=sim.state.t, steps=sim.state.steps)
+        for pset in sim.state.particle_sets():
+            for name, a in pset.arrays.items():
+                f[f"sets/{pset.kind}/{name}"] = a
+        f["interface/displacement"] = sim.state.interface.displacement
+        f["interface/velocity"] = sim.state.interface.velocity
+        for name, a in _series_state(series).items():
+            f[f"series/{name}"] = a
+    os.replace(tmp, folder / "particle.h5")
+
+
+def _read_particle_checkpoint(restart: Path) -> dict:
+    path = Path(restart) / "checkpoint" / "particle.h5"
+    if not path.is_file():
+        raise CouplingError(f"particle side: no checkpoint at {path}")
+    with h5py.File(path, "r") as f:
+        return {"step": int(f.attrs["step"]), "t": float(f.attrs["t"]), "steps": int(f.attrs["steps"]),
+                "sets": {k: {n: f[f"sets/{k}/{n}"][()] for n in f[f"sets/{k}"]} for k in f.get("sets", {})},
+                "interface": {n: f[f"interface/{n}"][()] for n in f["interface"]},
+                "series": {n: f[f"series/{n}"][()] for n in f["series"]}}
+
+
+def _restore_particles(sim, saved: dict) -> None:
+    state = sim.state
+    state.t, state.steps = saved["t"], saved["steps"]
+    for kind, arrays in saved["sets"].items():
+        pset = state.particle_set(kind)
+        for name, a in arrays.items():
+            pset.set(name, a)
+    state.interface.move(saved["interface"]["displacement"], saved["interface"]["velocity"])
+
+
+# ----------------------------------------------------------------------------- structure side
+def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path | None = None) -> int:
     from fem_code.model import StructuralModel, StructuralSolver
-    from scene.records import Progress
+    from fem_code.newmark import State
 
     out_dir = Path(out_dir)
     summary = {"program": "fem", "status": "failed", "ranks": {"fem": 1}}
-    step = 0
     try:
         link = connect("fem", case["coupling"]["receive_timeout"])
+        if link.local.size > 1:
+            raise CouplingError("fem side: the structure program runs on one rank; use --fem-ranks 1")
         start = time.perf_counter()
         model = StructuralModel(case)
         if model.interface is None:
@@ -149,8 +246,18 @@ def run_structure_side(case: dict, out_dir: Path, progress: str) -> int:
         dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
         solver = StructuralSolver(model, dt_c)
         solver.init(0.0)
+        saved = None
+        if restart:
+            path = Path(restart) / "checkpoint" / "fem.npz"
+            if not path.is_file():
+                raise CouplingError(f"fem side: no checkpoint at {path}")
+            saved = dict(np.load(path))
+            solver.state = State(float(saved["t"]), saved["u"], saved["v"], saved["a"], saved["f"])
+            solver.work, solver.dissipated = float(saved["work"]), float(saved["dissipated"])
+            solver._e0 = float(saved["e0"])
+        first = int(saved["step"]) if saved else 0
         setup_time = time.perf_counter() - start
-        link.handshake(handshake_info(case))
+        link.handshake(handshake_info(case, first))
         link.send_array(model.interface.vertices)
         link.send_array(model.interface.triangles.astype(np.float64))
         nv = model.interface.nvertices
@@ -162,16 +269,18 @@ def run_structure_side(case: dict, out_dir: Path, progress: str) -> int:
         series.declare("energy_balance", "J", "kinetic + strain - initial - external work + damping loss")
         for name in model.monitors:
             series.declare(f"{name}_displacement", "m", f"displacement at monitor {name}")
+        if saved:
+            _restore_series(series, {k[7:]: v for k, v in saved.items() if k.startswith("series_")})
         bar = Progress(case["time"]["end"], progress, label=f"fem {case['case']['name']}")
         solve_time = exchange_time = 0.0
-        for step in range(n_steps):
+        for step in range(first, n_steps):
             t1 = (step + 1) * dt_c
             t0 = time.perf_counter()
             if link.receive(FORCES, step, t1, forces) == STOP:
                 raise CouplingError(f"fem side: the particle program stopped at coupling step {step}")
             t2 = time.perf_counter()
             F = forces.reshape(nv, 3)
-            solver.step(F, t1)
+            solver.step(F)  # one dt_c: the effective matrix stays factorised
             t3 = time.perf_counter()
             motion = np.concatenate([solver.interface_displacements().ravel(), solver.interface_velocities().ravel()])
             _injected_fault("fem", step, motion)
@@ -182,6 +291,8 @@ def run_structure_side(case: dict, out_dir: Path, progress: str) -> int:
             series.sample(t1, {"reaction": solver.reactions(), "applied_force": F.sum(axis=0),
                                "energy_balance": solver.energy()["balance"],
                                **{f"{n}_displacement": u[k] for n, k in model.monitors.items()}})
+            if _checkpoint_due(case, step):
+                _write_fem_checkpoint(out_dir, step + 1, solver, series)
             bar.update(t1, step + 1)
         end = np.zeros(3 * nv)
         if link.receive(FORCES, n_steps, n_steps * dt_c, end) != STOP:
@@ -189,14 +300,31 @@ def run_structure_side(case: dict, out_dir: Path, progress: str) -> int:
         bar.close()
         series.write(out_dir / ".timeseries.fem.h5")
         np.save(out_dir / "structure_displacement.npy", solver.u)
+        if model.spec["snapshots"]:
+            from fem_code.output import write_fields
+
+            write_fields(out_dir / "structure" / "final.vtu", model, solver.u, solver.v)
         summary.update(status="ok", effects=[], steps=n_steps, t_end=n_steps * dt_c,
                        wall_time_s=round(time.perf_counter() - start, 6),
                        particles={}, ranks={"fem": 1}, version=VERSION,
                        structure={"dof": int(model.ndof), "setup_wall_time_s": round(setup_time, 6),
                                   "solve_wall_time_s": round(solve_time, 6),
-                                  "exchange_wall_time_s": round(exchange_time, 6)})
+                                  "exchange_wall_time_s": round(exchange_time, 6),
+                                  "factorisations": solver.integrator.factorisations})
         write_fragment(out_dir, "fem", summary)
         return 0
     except BaseException as err:  # noqa: BLE001
         _fail("fem", out_dir, summary, err)
         return 1
+
+
+def _write_fem_checkpoint(out_dir: Path, step: int, solver, series: TimeSeries) -> None:
+    folder = out_dir / "checkpoint"
+    folder.mkdir(parents=True, exist_ok=True)
+    s = solver.state
+    data = {"step": step, "t": s.t, "u": s.u, "v": s.v, "a": s.a, "f": s.f, "work": solver.work,
+            "dissipated": solver.dissipated, "e0": solver._e0,
+            **{f"series_{k}": v for k, v in _series_state(series).items()}}
+    tmp = folder / "fem.tmp.npz"
+    np.savez(tmp, **data)
+    os.replace(tmp, folder / "fem.npz")

@@ -105,12 +105,12 @@ def run(case: dict, out: Path) -> dict:
             "wall_time_s": time.perf_counter() - start, "ranks": {"fem": 1}, "structure": details}
 
 
-def run_case(case: dict, out: Path, progress: str) -> int:
+def run_case(case: dict, out: Path, progress: str, restart: Path | None = None) -> int:
     """Run a case as the structure program; write the summary fragment; return the exit code."""
     if case.get("coupling") is not None:
         from coupling.sides import run_structure_side
 
-        return run_structure_side(case, out, progress)
+        return run_structure_side(case, out, progress, restart)
     case["output"]["progress"] = progress
     try:
         summary = run(case, out)

@@ -4,11 +4,11 @@ import sys
 from scene.cli import program_main
 
 
-def run(case, out_dir, progress):
+def run(case, out_dir, progress, restart=None):
     if case.get("coupling") is not None:
         from coupling.sides import run_particle_side
 
-        return run_particle_side(case, out_dir, progress)
+        return run_particle_side(case, out_dir, progress, restart)
     from .program import run_case
 
     return run_case(case, out_dir, progress)

@@ -20,20 +20,22 @@ from scene.schema import Choice, Float
 
 
 @njit(cache=True)
-def pressure_vertex_forces(vertices, triangles, vertex_pressure, out):
-    """Add the consistent vertex loads (N) of a piecewise-linear pressure (Pa) into ``out`` (V, 3)."""
+def pressure_triangle_loads(vertices, triangles, vertex_pressure, out):
+    """Add the consistent vertex loads (N) of a piecewise-linear pressure (Pa) into ``out`` (T, 3, 3)."""
     for t in range(triangles.shape[0]):
         i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         e1 = vertices[j] - vertices[i]
         e2 = vertices[k] - vertices[i]
         # (e1 x e2)/2 = A n, n into the fluid; the fluid pushes the structure along -n
-        an = 0.5 * np.array([e1[1] * e2[2] - e1[2] * e2[1],
-                             e1[2] * e2[0] - e1[0] * e2[2],
-                             e1[0] * e2[1] - e1[1] * e2[0]])
+        an0 = 0.5 * (e1[1] * e2[2] - e1[2] * e2[1])
+        an1 = 0.5 * (e1[2] * e2[0] - e1[0] * e2[2])
+        an2 = 0.5 * (e1[0] * e2[1] - e1[1] * e2[0])
         pi, pj, pk = vertex_pressure[i], vertex_pressure[j], vertex_pressure[k]
-        for a, w in ((i, 2 * pi + pj + pk), (j, pi + 2 * pj + pk), (k, pi + pj + 2 * pk)):
-            for c in range(3):
-                out[a, c] -= an[c] * w / 12.0
+        w = (2 * pi + pj + pk, pi + 2 * pj + pk, pi + pj + 2 * pk)
+        for a in range(3):
+            out[t, a, 0] -= an0 * w[a] / 12.0
+            out[t, a, 1] -= an1 * w[a] / 12.0
+            out[t, a, 2] -= an2 * w[a] / 12.0
 
 
 def field_pressure(params: dict, points: np.ndarray) -> np.ndarray:
@@ -65,4 +67,4 @@ class PrescribedLoad(Effect):
         patches = state.interface
         points = patches.vertices if self.params["follow_motion"] == "yes" else patches.reference
         p = field_pressure(self.params, points)
-        pressure_vertex_forces(points, patches.triangles, p, patches.vertex_force)
+        pressure_triangle_loads(points, patches.owned_triangles, p, patches.triangle_load)

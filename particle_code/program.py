@@ -52,7 +52,7 @@ class ParticleState:
                 if name in pset:
                     pset[name].fill(0.0)
         if self.interface is not None:
-            self.interface.vertex_force.fill(0.0)
+            self.interface.triangle_load.fill(0.0)
 
 
 def _probe_classes() -> dict:
@@ -215,7 +215,7 @@ class Simulation:
         return out
 
 
-def run_case(case: dict, out_dir: Path, progress: str) -> int:
+def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
     """Run a case as the particle program; write the summary fragment; return the exit code."""
     sim = None
     try:

@@ -22,6 +22,8 @@ def program_arguments(prog: str) -> argparse.ArgumentParser:
                    help="override a case value, e.g. --set fluid.spacing=0.01 (repeatable)")
     p.add_argument("--progress", default=None, choices=("auto", "bar", "log", "none"),
                    help="progress display (default: output.progress of the case)")
+    p.add_argument("--restart", default=None, metavar="DIR",
+                   help="continue a coupled run from the checkpoint in DIR/checkpoint/")
     return p
 
 
@@ -40,7 +42,10 @@ def program_main(program: str, run_case, argv=None) -> int:
     out_dir = Path(args.out) if args.out else default_out_dir(case)
     out_dir.mkdir(parents=True, exist_ok=True)
     progress = args.progress or case["output"]["progress"]
-    code = run_case(case, out_dir, progress)
+    if args.restart and case.get("coupling") is None:
+        print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
+        return 2
+    code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
     if case.get("coupling") is None:
         # run alone (not through scripts/run): the program's results are the run's
         from .records import merge_summaries, merge_timeseries

@@ -35,6 +35,8 @@ def arguments() -> argparse.ArgumentParser:
     p.add_argument("--particle-ranks", type=int, default=1, metavar="P")
     p.add_argument("--fem-ranks", type=int, default=1, metavar="F")
     p.add_argument("--progress", default=None, choices=("auto", "bar", "log", "none"))
+    p.add_argument("--restart", default=None, metavar="DIR",
+                   help="continue a coupled run from the checkpoint in DIR/checkpoint/")
     p.add_argument("--timeout", type=float, default=None, help="end the job after this many seconds")
     return p
 
@@ -57,6 +59,8 @@ def command(case_file: str, out_dir: Path, args, progs: list[str], progress: str
                  "--out", str(out_dir), "--progress", progress]
         for o in args.overrides:
             line += ["--set", o]
+        if args.restart:
+            line += ["--restart", str(args.restart)]
     return line
 
 
@@ -72,9 +76,12 @@ def main(argv=None) -> int:
         if value < 1:
             print(f"error: {flag} must be >= 1, got {value}", file=sys.stderr)
             return 2
-    if args.particle_ranks > 1 and "particle" in progs:
-        print("error: --particle-ranks > 1: the particle program runs on one rank (numba threads) so far",
-              file=sys.stderr)
+    if args.particle_ranks > 1 and (case.get("coupling") is None or case.get("fluid") or case.get("granular")):
+        print("error: --particle-ranks > 1: particles run on one rank (numba threads) until the domain "
+              "decomposition exists; several ranks share only a prescribed interface load", file=sys.stderr)
+        return 2
+    if args.restart and case.get("coupling") is None:
+        print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
         return 2
     if args.fem_ranks > 1 and "fem" in progs:
         print("error: --fem-ranks > 1: the FEM program runs on one rank so far", file=sys.stderr)

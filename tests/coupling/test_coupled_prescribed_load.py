@@ -1,9 +1,11 @@
 """Two programs, one intercommunicator: a prescribed hydrostatic load through the coupling.
 
 The coupled run (particle program applying the load, FEM program advancing the
-tank) must give the same structural history as the FEM library driven directly
-with the same vertex forces, to 1e-10 relative; the force and moment the particle
-side sends must equal what the FEM side applies, to round-off.
+tank), with 1 and with 2 particle ranks, must give the same structural history as
+the FEM library driven directly with the same vertex forces, to 1e-10 relative;
+the force and moment the particle side sends must equal what the FEM side
+applies, to round-off; a run restarted from a checkpoint must end where the
+uninterrupted run ends.
 """
 from __future__ import annotations
 
@@ -19,17 +21,19 @@ CASE = CASES / "coupled_tank_prescribed_load.toml"
 pytestmark = pytest.mark.mpi
 
 
-@pytest.fixture(scope="module")
-def coupled_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("coupled")
-    proc = run_case(CASE, out, timeout=300)
+@pytest.fixture(scope="module", params=[1, 2], ids=["1+1 ranks", "2+1 ranks"])
+def coupled_run(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp(f"coupled{request.param}")
+    proc = run_case(CASE, out, "--particle-ranks", str(request.param),
+                    "--set", "coupling.checkpoint_interval=10", timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
 
 
 def test_same_history_as_fem_alone(coupled_run):
     from fem_code.model import StructuralModel, StructuralSolver
-    from particle_code.prescribed_load import field_pressure, pressure_vertex_forces
+    from particle_code.interface import vertex_forces
+    from particle_code.prescribed_load import field_pressure, pressure_triangle_loads
     from scene.case import load_case
 
     case = load_case(CASE)
@@ -37,9 +41,11 @@ def test_same_history_as_fem_alone(coupled_run):
     solver = StructuralSolver(model, case["coupling"]["dt"])
     solver.init(0.0)
     itf = model.interface
-    forces = np.zeros((itf.nvertices, 3))
-    pressure_vertex_forces(itf.vertices, itf.triangles.astype(np.int64),
-                           field_pressure(case["effects"]["prescribed_load"], itf.vertices), forces)
+    triangles = itf.triangles.astype(np.int64)
+    loads = np.zeros((len(triangles), 3, 3))
+    pressure_triangle_loads(itf.vertices, triangles,
+                            field_pressure(case["effects"]["prescribed_load"], itf.vertices), loads)
+    forces = vertex_forces(triangles, loads, itf.nvertices)
     for n in range(20):
         solver.step(forces, (n + 1) * case["coupling"]["dt"])
     u_alone = solver.u
@@ -68,8 +74,29 @@ def test_force_and_moment_sent_equal_applied(coupled_run):
 def test_summary_reports_both_programs(coupled_run):
     summary = json.loads((coupled_run / "summary.json").read_text())
     assert summary["status"] == "ok"
-    assert summary["ranks"] == {"particle": 1, "fem": 1}
+    assert summary["ranks"]["fem"] == 1 and summary["ranks"]["particle"] in (1, 2)
     assert summary["effects"] == ["prescribed_load"]
     assert summary["effect_calls"]["prescribed_load"] == 20
     assert summary["fem"]["structure"]["dof"] > 1000
     assert summary["steps"] == 20
+
+
+def test_restart_continues_the_run(coupled_run, tmp_path):
+    """Restart at coupling step 10 of 20 from the checkpoint; the end state equals the full run's."""
+    with h5py.File(coupled_run / "checkpoint" / "particle.h5") as f:
+        assert f.attrs["step"] == 20  # the last checkpoint of the full run (interval 10)
+    # make a checkpoint at step 10 by running the first half, then continue from it
+    half = tmp_path / "half"
+    proc = run_case(CASE, half, "--set", "coupling.checkpoint_interval=10", "--set", "time.end=0.01",
+                    timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rest = tmp_path / "rest"
+    proc = run_case(CASE, rest, "--restart", str(half), "--set", "coupling.checkpoint_interval=10",
+                    timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    u_full = np.load(coupled_run / "structure_displacement.npy")
+    u_rest = np.load(rest / "structure_displacement.npy")
+    assert np.abs(u_rest - u_full).max() <= 1e-12 * np.abs(u_full).max()
+    with h5py.File(coupled_run / "timeseries.h5") as a, h5py.File(rest / "timeseries.h5") as b:
+        assert len(b["time"]) == len(a["time"]) == 20
+        np.testing.assert_allclose(b["structure/reaction"][()], a["structure/reaction"][()], rtol=1e-12, atol=1e-9)
