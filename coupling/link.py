@@ -58,18 +58,27 @@ class Link:
         return self.local.rank == 0
 
     # -- watchdog ------------------------------------------------------------
-    def _wait(self, request, what: str, step: int):
-        """Wait for a receive; abort the job if the partner stays silent past the timeout."""
+    def _wait(self, request, what: str, step: int, others=(), patient: bool = True):
+        """Wait for a receive; abort the job if the partner stays silent past the timeout.
+
+        ``patient``: the partner may be computing for long, so poll with a growing
+        pause (up to 1 ms) and leave the cores to the computation; otherwise the
+        data is on its way and we poll tightly.  Testing ``others`` too lets MPI
+        progress a pre-posted payload while we wait for its header.
+        """
         start = time.monotonic()
-        pause = 1e-5
+        pause = 2e-5
         while not request.Test():
+            for r in others:
+                r.Test()
             if time.monotonic() - start > self.timeout:
                 request.Cancel()
                 raise CouplingError(
                     f"{self.program} side, coupling step {step}: no {what} from the {self.partner} program "
                     f"within {self.timeout:g} s (partner dead or hung)")
-            time.sleep(pause)
-            pause = min(pause * 2, 2e-3)
+            if patient:
+                time.sleep(pause)
+                pause = min(pause * 1.5, 1e-3)
 
     def _recv(self, buf, tag: int, what: str, step: int) -> None:
         self._wait(self.inter.Irecv(buf, source=0, tag=tag), what, step)
@@ -130,15 +139,18 @@ class Link:
         """
         if not (out.flags.c_contiguous and out.dtype == np.float64 and out.size == self.payload_size[expect]):
             raise ValueError("receive buffer must be contiguous float64 of the handshake's payload size")
-        self._recv(self.header, TAG_HEADER, KIND_NAMES[expect], step)
+        header = self.inter.Irecv(self.header, source=0, tag=TAG_HEADER)
+        payload = self.inter.Irecv(out.reshape(-1), source=0, tag=TAG_PAYLOAD)
+        self._wait(header, KIND_NAMES[expect], step, others=(payload,))
         kind, their_step, their_t, n = self.header
-        if int(kind) == STOP:
-            self._recv(np.zeros(0), TAG_PAYLOAD, "STOP", step)
-            return STOP
-        if int(n) != out.size:
+        if int(kind) == STOP or int(n) != out.size:
+            payload.Cancel()
+            payload.Wait()
+            if int(kind) == STOP:
+                return STOP
             raise CouplingError(f"{self.program} side, coupling step {step}: {KIND_NAMES.get(int(kind), kind)} "
                                 f"carries {int(n)} values, expected {out.size}")
-        self._recv(out.reshape(-1), TAG_PAYLOAD, KIND_NAMES[expect], step)
+        self._wait(payload, KIND_NAMES[expect], step, patient=False)
         if int(kind) != expect or int(their_step) != step or abs(their_t - t) > 1e-9 * max(1.0, abs(t)):
             raise CouplingError(
                 f"{self.program} side: expected {KIND_NAMES[expect]} of step {step} at t = {t:.9g} s, got "
