@@ -53,11 +53,8 @@ class TimeSeries:
         for name, series in self.values.items():
             series.append(np.asarray(values[name], dtype=float))
 
-    def write(self, path: Path, group: str = "/") -> None:
-        with h5py.File(path, "a") as f:
-            g = f.require_group(group)
-            for name in list(g.keys()):
-                del g[name]
+    def write(self, path: Path) -> None:
+        with h5py.File(path, "w") as g:
             d = g.create_dataset("time", data=np.asarray(self.time, dtype=float))
             d.attrs["unit"] = "s"
             for name, series in self.values.items():
@@ -76,6 +73,7 @@ class ParticleSnapshots:
         self.dim = dim
         self.h5_path = self.out_dir / "particles.h5"
         self.index: dict[str, list[tuple[int, float, int, dict]]] = {}
+        self.h5_path.unlink(missing_ok=True)  # a new run replaces the snapshots of the last one
 
     def write(self, step: int, t: float, particle_sets) -> None:
         with h5py.File(self.h5_path, "a") as f:
