@@ -125,6 +125,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         state = sim.state
         dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
         impulse = np.zeros_like(patches.triangle_load)
+        wall_impulse = np.zeros((nv, 3))
         gathered = np.zeros((nt, 3, 3)) if link.leader else None
         counts = [3 * 3 * (b.stop - b.start) for b in blocks]
         motion = np.zeros(6 * nv)
@@ -143,12 +144,16 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         for step in range(first, n_steps):
             t1 = (step + 1) * dt_c
             impulse.fill(0.0)
+            wall_impulse.fill(0.0)
             elapsed, substeps = 0.0, 0
             while state.t < t1 * (1 - 1e-12):
                 limit = sim.step.max_time_step(state)
                 dt = min(case["time"]["dt"] or case["time"]["cfl"] * limit, t1 - state.t)
                 sim.advance(dt)
                 impulse += patches.triangle_load * dt
+                wall = patches.wall_vertex_loads(state)
+                if wall is not None:
+                    wall_impulse += wall * dt
                 elapsed += dt
                 substeps += 1
             state.t = t1  # the sub-steps land on t1 up to round-off
@@ -158,6 +163,8 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             local.Gatherv(np.ascontiguousarray(mean), [gathered, counts] if link.leader else None, root=0)
             if link.leader:
                 forces = vertex_forces(triangles, gathered, nv)
+                if patches.wall_vertices is not None:
+                    forces += wall_impulse / elapsed
                 _injected_fault("particle", step, forces)
                 link.send(FORCES, step, t1, forces)
                 if link.receive(MOTION, step, t1, motion) == STOP:

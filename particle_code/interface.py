@@ -5,11 +5,14 @@ coordinates, m, and connectivity, ordered counter-clockwise seen from the fluid
 so that (b - a) x (c - a) points into the fluid).  Every coupling step it sends
 vertex displacements and velocities; the patches move with them.
 
-Loads are kept per triangle: effects add the force on each of the three
-vertices of each triangle this rank owns into ``triangle_load`` (T_own, 3, 3) N,
-an accumulator zeroed every step.  The vertex forces are assembled from all
-triangles in triangle order (``vertex_forces``), so that the forces sent to the
-structure do not depend on how many particle ranks computed them.
+Loads come in two forms.  A prescribed field adds the force on each of the
+three vertices of each triangle this rank owns into ``triangle_load``
+(T_own, 3, 3) N, an accumulator zeroed every step; the vertex forces are
+assembled from all triangles in triangle order (``vertex_forces``), so that
+they do not depend on how many particle ranks computed them.  Particles that
+touch the interface as a wall (the ``fem_interface`` entry of ``[[walls]]``)
+put their reaction on the wall mesh's vertices (``state.wall_loads``, SPH wall
+terms and DEM wall contacts); ``wall_vertex_loads`` reads the interface's part.
 """
 from __future__ import annotations
 
@@ -41,11 +44,38 @@ class InterfacePatches:
         self.velocity = np.zeros_like(self.reference)                    # (V, 3) m/s
         self.triangle_load = np.zeros((len(self.owned_triangles), 3, 3))  # (T_own, 3, 3) N, accumulator
 
+        self.wall_vertices = None  # indices of the interface vertices in the wall mesh
+
+    def attach_walls(self, walls, case: dict) -> None:
+        """Find the interface's vertices in the merged wall mesh (the fem_interface region)."""
+        entry = next((w for w in case.get("walls") or [] if w["shape"] == "fem_interface"), None)
+        if entry is None:
+            return
+        idx = walls.region_vertices(entry["name"])
+        if len(idx) != len(self.reference) or not np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+            raise ValueError("the fem_interface wall does not hold the interface vertices in order")
+        self.wall_vertices = idx
+        self.walls = walls
+
+    def wall_vertex_loads(self, state) -> np.ndarray | None:
+        """Forces (V, 3) N the particles put on the interface as a wall this step, if any."""
+        loads = getattr(state, "wall_loads", None)
+        if self.wall_vertices is None or loads is None:
+            return None
+        return loads.force[self.wall_vertices]
+
     @property
     def vertices(self) -> np.ndarray:
         """Current vertex positions (m)."""
         return self.reference + self.displacement
 
     def move(self, displacement: np.ndarray, velocity: np.ndarray) -> None:
+        """Put the patches (and the wall they are) where the structure says."""
         self.displacement[...] = displacement
         self.velocity[...] = velocity
+        if self.wall_vertices is not None:
+            x = self.walls.vertices.copy()
+            v = self.walls.vertex_velocity.copy()
+            x[self.wall_vertices] = self.vertices
+            v[self.wall_vertices] = self.velocity
+            self.walls.move_to(x, v)

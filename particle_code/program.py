@@ -83,7 +83,10 @@ class Simulation:
         if case.get("walls"):
             from .walls.schema import build_walls
 
-            state.walls = build_walls(case)
+            fem_surface = None if interface is None else (interface.reference, interface.triangles)
+            state.walls = build_walls(case, fem_surface)
+            if interface is not None:
+                interface.attach_walls(state.walls, case)
         self.step = compose(case, "particle")
         for kind, fields in self.step.fields().items():
             pset = state.particle_set(kind)
