@@ -1,0 +1,70 @@
+"""DEM probes: contact force on a wall region, loads on a rigid body, the energy budget.
+
+Each class is built as ``cls(spec, case)`` and has ``unit``, ``shape``, ``doc`` and
+``sample(state, t)``.
+
+- ``wall_force``: total force (N, (3,)) the grains put on the wall cells of
+  ``wall`` (a [[walls]] name / mesh region; default every wall) whose contact
+  point lies in the box [box_min, box_max] (default everywhere).
+- ``body_force``: for rigid body ``body``, its contact force (N, the sum of its
+  members' and faces' contact forces, body forces excluded), contact torque about
+  the centre of mass (N m), centre position (m) or velocity (m/s); shape (3,).
+- ``granular_energy``: (kinetic, potential, elastic, dissipated, total) J, shape
+  (5,); see ``energy``.  The total stays at its initial value when the budget
+  closes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .energy import energy_terms
+
+
+class WallForce:
+    unit = "N"
+    shape = (3,)
+    doc = "force of the grains on a wall region"
+
+    def __init__(self, spec, case):
+        self.spec = spec
+
+    def sample(self, state, t):
+        from .wall_contact import wall_loads
+
+        w = state.grains.dem.get("walls")
+        if w is None or state.walls is None:
+            return np.zeros(3)
+        return wall_loads(w.contacts, state.walls, self.spec["wall"], self.spec["box_min"], self.spec["box_max"])
+
+
+class BodyForce:
+    shape = (3,)
+
+    def __init__(self, spec, case):
+        self.spec = spec
+        self.quantity = spec["quantity"]
+        self.unit = {"contact_force": "N", "torque": "N m", "position": "m", "velocity": "m/s"}[self.quantity]
+        self.doc = f"{self.quantity} of rigid body {spec['body']}"
+
+    def sample(self, state, t):
+        b = state.grains.bodies
+        k = b.index(self.spec["body"])
+        arr = {"contact_force": b.contact_force, "torque": b.contact_torque, "position": b.position,
+               "velocity": b.velocity}[self.quantity]
+        return arr[k].copy()
+
+
+class GranularEnergy:
+    unit = "J"
+    shape = (5,)
+    doc = "kinetic, potential, elastic, dissipated, total energy of the grains"
+
+    def __init__(self, spec, case):
+        pass
+
+    def sample(self, state, t):
+        e = energy_terms(state)
+        return np.array([e["kinetic"], e["potential"], e["elastic"], e["dissipated"], e["total"]])
+
+
+PROBE_KINDS = {"wall_force": WallForce, "body_force": BodyForce, "granular_energy": GranularEnergy}
