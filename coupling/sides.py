@@ -37,7 +37,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from scene.records import Progress, TimeSeries, VERSION, write_fragment
+from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
 
 from .link import FORCES, MOTION, PROTOCOL_VERSION, STOP, CouplingError, abort, connect, coupling_hash
 
@@ -137,6 +137,11 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         if saved:
             _restore_particles(sim, saved)
             _restore_series(series, saved["series"])
+        snapshots = ParticleSnapshots(out_dir, state.dim) if link.leader and state.particle_sets() else None
+        snap_dt = case["output"]["snapshot_interval"] or math.inf
+        next_snap = state.t + snap_dt
+        if snapshots is not None:
+            snapshots.write(state.steps, state.t, state.particle_sets())
         bar = Progress(case["time"]["end"], progress if link.leader else "none",
                        label=f"particle {case['case']['name']}")
         start = time.perf_counter()
@@ -179,6 +184,9 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
                                    **sim.sample_probes()})
                 if _checkpoint_due(case, step):
                     _write_particle_checkpoint(out_dir, step + 1, sim, series)
+                if snapshots is not None and (t1 >= next_snap * (1 - 1e-12) or step == n_steps - 1):
+                    snapshots.write(state.steps, state.t, state.particle_sets())
+                    next_snap += snap_dt
             bar.update(t1, step + 1)
         if link.leader:
             link.send(STOP, n_steps, state.t)

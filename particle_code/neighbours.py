@@ -295,49 +295,53 @@ class CellList:
         self.order, self.cell_start = _counting_sort(self.cell_of, grid.ncells)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, inline="always", fastmath=True)
+def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+          exclude_self, pairs, m):
+    """Count (fill = False) or write into pairs[m:] the sources within sqrt(r2max) of destination i."""
+    c = cell_of_d[i]
+    three = xd.shape[1] == 3
+    xi = xd[i, 0]
+    yi = xd[i, 1]
+    zi = xd[i, 2] if three else 0.0
+    for a in range(nbr_count[c]):
+        cc = nbr_cells[c, a]
+        # the image shift is the same for the whole neighbour cell: hoisted out of the loop
+        px = xi - nbr_shift[c, a, 0]
+        py = yi - nbr_shift[c, a, 1]
+        pz = zi - nbr_shift[c, a, 2]
+        for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
+            j = order_s[k]
+            dx = px - xs[j, 0]
+            dy = py - xs[j, 1]
+            d2 = dx * dx + dy * dy
+            if three:
+                dz = pz - xs[j, 2]
+                d2 += dz * dz
+            if d2 < r2max and not (exclude_self and j == i):
+                if fill:
+                    pairs[m] = j
+                m += 1
+    return m
+
+
+@njit(cache=True, parallel=True, fastmath=True)
 def _count_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max, exclude_self):
-    n, dim = xd.shape
+    n = xd.shape[0]
     counts = np.zeros(n, dtype=np.int64)
+    dummy = np.zeros(1, dtype=np.int32)
     for i in prange(n):
-        c = cell_of_d[i]
-        total = 0
-        for a in range(nbr_count[c]):
-            cc = nbr_cells[c, a]
-            for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
-                j = order_s[k]
-                if exclude_self and j == i:
-                    continue
-                d2 = 0.0
-                for q in range(dim):
-                    d = xd[i, q] - xs[j, q] - nbr_shift[c, a, q]
-                    d2 += d * d
-                if d2 < r2max:
-                    total += 1
-        counts[i] = total
+        counts[i] = _scan(i, False, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift,
+                          r2max, exclude_self, dummy, 0)
     return counts
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def _fill_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
                 exclude_self, start, pairs):
-    n, dim = xd.shape
-    for i in prange(n):
-        c = cell_of_d[i]
-        m = start[i]
-        for a in range(nbr_count[c]):
-            cc = nbr_cells[c, a]
-            for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
-                j = order_s[k]
-                if exclude_self and j == i:
-                    continue
-                d2 = 0.0
-                for q in range(dim):
-                    d = xd[i, q] - xs[j, q] - nbr_shift[c, a, q]
-                    d2 += d * d
-                if d2 < r2max:
-                    pairs[m] = j
-                    m += 1
+    for i in prange(xd.shape[0]):
+        _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+              exclude_self, pairs, start[i])
 
 
 class PairList:
@@ -364,3 +368,81 @@ class PairList:
     @property
     def count(self) -> int:
         return int(self.pairs.shape[0])
+
+
+@njit(cache=True)
+def max_displacement(x, xref, period):
+    """max_i |x_i - xref_i| (m), minimum image on axes with period[k] > 0 (the Verlet-skin test)."""
+    n, dim = x.shape
+    best = 0.0
+    for i in range(n):
+        s = 0.0
+        for k in range(dim):
+            d = x[i, k] - xref[i, k]
+            if period[k] > 0.0:
+                d -= period[k] * np.rint(d / period[k])
+            s += d * d
+        best = max(best, s)
+    return np.sqrt(best)
+
+
+@njit(cache=True)
+def _transpose(start, pairs, n_source, start_t, pairs_t):
+    for k in range(pairs.shape[0]):
+        start_t[pairs[k] + 1] += 1
+    for j in range(n_source):
+        start_t[j + 1] += start_t[j]
+    fill = start_t[:-1].copy()
+    for i in range(start.shape[0] - 1):
+        for k in range(start[i], start[i + 1]):
+            j = pairs[k]
+            pairs_t[fill[j]] = i
+            fill[j] += 1
+
+
+class TransposedPairList:
+    """The pair list seen from the source side: for source j, the destinations i that list j.
+
+    Same neighbours as a search from the source points (the cut-off is symmetric),
+    for a serial pass over the pairs instead of a second grid search.
+    """
+
+    def __init__(self, pl: PairList, n_source: int, n_dest: int):
+        self.start = np.zeros(n_source + 1, dtype=np.int64)
+        self.pairs = np.empty(pl.pairs.shape[0], dtype=np.int32 if n_dest < 2**31 else np.int64)
+        _transpose(pl.start, pl.pairs, n_source, self.start, self.pairs)
+
+    @property
+    def count(self) -> int:
+        return int(self.pairs.shape[0])
+
+
+@njit(cache=True, inline="always")
+def _spread3(v):
+    # bits b of v (up to 21) moved to bit 3b: the x, y, z interleave of a Morton code
+    v &= 0x1FFFFF
+    v = (v | (v << 32)) & 0x1F00000000FFFF
+    v = (v | (v << 16)) & 0x1F0000FF0000FF
+    v = (v | (v << 8)) & 0x100F00F00F00F00F
+    v = (v | (v << 4)) & 0x10C30C30C30C30C3
+    v = (v | (v << 2)) & 0x1249249249249249
+    return v
+
+
+@njit(cache=True)
+def morton_keys(cell_of, counts):
+    """Z-order (Morton) key of each point's cell (Morton 1966): cells close in space get close keys.
+
+    Sorting particles by it keeps the neighbours of a cell within a short stretch of memory
+    in all three directions; row-major cell order puts the cells above and below a
+    whole plane of the grid away (a cache miss per neighbour row at 1e5 particles)."""
+    nx, ny = counts[0], counts[1]
+    n = cell_of.shape[0]
+    keys = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        ix = c % nx
+        iy = (c // nx) % ny
+        iz = c // (nx * ny)
+        keys[i] = _spread3(ix) | (_spread3(iy) << 1) | (_spread3(iz) << 2)
+    return keys

@@ -20,6 +20,7 @@ from scene.effects import compose
 from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
 
 from .fields import ACCUMULATORS
+from .probes import probe_classes
 
 
 class SimulationFailed(RuntimeError):
@@ -55,13 +56,6 @@ class ParticleState:
             self.interface.triangle_load.fill(0.0)
 
 
-def _probe_classes() -> dict:
-    from .dem.probes import PROBE_KINDS as dem_probes
-    from .sph.probes import PROBE_KINDS as sph_probes
-
-    return {**sph_probes, **dem_probes}
-
-
 class Simulation:
     """One particle-program run of a checked case (a dict from ``scene.case.load_case``)."""
 
@@ -93,7 +87,7 @@ class Simulation:
             if pset is not None:
                 pset.allocate(fields)
         self.step.setup(state)
-        classes = _probe_classes()
+        classes = probe_classes()
         self.probes = [(spec["name"], classes[spec["kind"]](spec, case)) for spec in case["probes"]]
         self.dt_last = 0.0
 

@@ -7,13 +7,14 @@ selects among them.
 """
 from __future__ import annotations
 
-from scene.schema import SectionList, Text
+from scene.schema import CaseError, SectionList, Text
 
+from . import probes
 from .dem import schema as dem
 from .sph import schema as sph
 from .walls import schema as walls
 
-PROBE_VARIANTS = {**sph.PROBES, **dem.PROBES}
+PROBE_VARIANTS = {**sph.PROBES, **dem.PROBES, **probes.PROBES}
 
 SECTIONS = {
     **sph.SECTIONS,
@@ -38,7 +39,10 @@ def check_case(case: dict, file: str | None) -> None:
     for family in (sph, dem, walls):
         family.check_case(case, file)
     names = [p["name"] for p in case["probes"]]
-    for i, name in enumerate(names):
-        if names.index(name) != i:
-            from scene.schema import CaseError
-            raise CaseError(file, f"probes[{i}].name", f"probe name {name!r} is used twice")
+    walls_named = [w["name"] for w in case.get("walls") or []]
+    for i, p in enumerate(case["probes"]):
+        if names.index(p["name"]) != i:
+            raise CaseError(file, f"probes[{i}].name", f"probe name {p['name']!r} is used twice")
+        if p["kind"] == "wall_force" and p["wall"] is not None and p["wall"] not in walls_named:
+            raise CaseError(file, f"probes[{i}].wall",
+                            f"unknown wall {p['wall']!r}; [[walls]] names: {', '.join(walls_named) or 'none'}")

@@ -1,11 +1,9 @@
-"""DEM probes: contact force on a wall region, loads on a rigid body, the energy budget.
+"""DEM probes: loads on a rigid body, the energy budget.
 
 Each class is built as ``cls(spec, case)`` and has ``unit``, ``shape``, ``doc`` and
-``sample(state, t)``.
+``sample(state, t)``.  (The force on a wall region, grains and fluid together,
+is the particle program's ``wall_force`` probe, ``particle_code/probes.py``.)
 
-- ``wall_force``: total force (N, (3,)) the grains put on the wall cells of
-  ``wall`` (a [[walls]] name / mesh region; default every wall) whose contact
-  point lies in the box [box_min, box_max] (default everywhere).
 - ``body_force``: for rigid body ``body``, its contact force (N, the sum of its
   members' and faces' contact forces, body forces excluded), contact torque about
   the centre of mass (N m), centre position (m) or velocity (m/s); shape (3,).
@@ -18,23 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from .energy import energy_terms
-
-
-class WallForce:
-    unit = "N"
-    shape = (3,)
-    doc = "force of the grains on a wall region"
-
-    def __init__(self, spec, case):
-        self.spec = spec
-
-    def sample(self, state, t):
-        from .wall_contact import wall_loads
-
-        w = state.grains.dem.get("walls")
-        if w is None or state.walls is None:
-            return np.zeros(3)
-        return wall_loads(w.contacts, state.walls, self.spec["wall"], self.spec["box_min"], self.spec["box_max"])
 
 
 class BodyForce:
@@ -67,4 +48,4 @@ class GranularEnergy:
         return np.array([e["kinetic"], e["potential"], e["elastic"], e["dissipated"], e["total"]])
 
 
-PROBE_KINDS = {"wall_force": WallForce, "body_force": BodyForce, "granular_energy": GranularEnergy}
+PROBE_KINDS = {"body_force": BodyForce, "granular_energy": GranularEnergy}

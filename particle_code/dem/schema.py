@@ -123,14 +123,7 @@ GRANULAR = {
 
 SECTIONS = {"granular": Section(optional=True, fields=GRANULAR, doc="DEM grains and rigid bodies")}
 
-_REGION = {
-    "box_min": Vector(default=None, length=3, unit="m", doc="region lower corner; default everywhere"),
-    "box_max": Vector(default=None, length=3, unit="m", doc="region upper corner"),
-}
-
 PROBES = {
-    "wall_force": {**_REGION,
-                   "wall": Text(default=None, doc="name of a [[walls]] entry; default all walls")},
     "body_force": {"body": Text(doc="name of a clump or block"),
                    "quantity": Choice(default="contact_force",
                                       choices=("contact_force", "position", "velocity", "torque"),
@@ -234,13 +227,6 @@ def check_case(case: dict, file) -> None:
                             f"unknown rigid body {p['body']!r}; defined: {', '.join(bnames) or 'none'}")
         if p["kind"] in PROBES and "dem_integrator" not in effects:
             raise CaseError(file, f"probes[{i}].kind", f"probe {p['kind']!r} needs the DEM ([effects.dem_integrator])")
-        if p["kind"] == "wall_force":
-            if "sphere_wall_contact" not in effects:
-                raise CaseError(file, f"probes[{i}].kind", "wall_force needs [effects.sphere_wall_contact]")
-            if p["wall"] is not None:
-                wnames = [w.get("name") for w in case.get("walls") or []]
-                if p["wall"] not in wnames:
-                    raise CaseError(file, f"probes[{i}].wall", f"unknown wall {p['wall']!r}; walls: {wnames}")
 
 
 def _check_quaternion(q, file, key):

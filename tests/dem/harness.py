@@ -12,6 +12,7 @@ import numpy as np
 from scene import effects as fx
 from scene.case import CORE_SCHEMA
 from scene.schema import Dynamic, SectionList, Text, _Context, validate_table
+from particle_code import probes as shared_probes
 from particle_code.dem import schema as dem_schema
 
 
@@ -23,7 +24,7 @@ def make_case(granular: dict, effects: dict, end: float, dt: float | None = None
             "granular": granular, "effects": effects, "probes": list(probes)}
     schema = dict(CORE_SCHEMA)
     schema.update(dem_schema.SECTIONS)
-    schema["probes"] = SectionList(default=[], kind_key="kind", variants=dem_schema.PROBES,
+    schema["probes"] = SectionList(default=[], kind_key="kind", variants={**dem_schema.PROBES, **shared_probes.PROBES},
                                    fields={"name": Text()})
     schema["effects"] = Dynamic(default={}, lookup=fx.effect_schema, names=fx.effect_names)
     ctx = _Context(file="<test>", base_dir=__import__("pathlib").Path("."), dimension=3)

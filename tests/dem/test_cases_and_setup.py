@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import make_case, material, simulation
+from tests.dem.harness import make_case, material, simulation
 from particle_code.dem.packing import load_packing, save_packing
 from particle_code.program import Simulation
 from particle_code.walls.shapes import plane_patch

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from harness import make_case, material, simulation
+from tests.dem.harness import make_case, material, simulation
 from particle_code.dem.materials import damping_ratio
 from particle_code.walls.shapes import plane_patch
 

@@ -8,7 +8,7 @@ energy put in, the potential energy released, over the whole run.
 import numpy as np
 import pytest
 
-from harness import make_case, material, simulation
+from tests.dem.harness import make_case, material, simulation
 from particle_code.walls.shapes import box
 
 R = 0.005

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from harness import make_case, material, simulation
+from tests.dem.harness import make_case, material, simulation
 from particle_code.walls.shapes import plane_patch
 
 R = 0.01

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import STEEL, cantilever_case, make_case
+from tests.fem.conftest import STEEL, cantilever_case, make_case
 from fem_code.model import StructuralModel
 
 E, NU, RHO = STEEL["E"], STEEL["nu"], STEEL["density"]

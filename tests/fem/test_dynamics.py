@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import cantilever_case, make_case
+from tests.fem.conftest import cantilever_case, make_case
 from fem_code.loads import influence_vectors
 from fem_code.model import StructuralModel, StructuralSolver
 

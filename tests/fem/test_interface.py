@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import STEEL, cantilever_case, make_case
+from tests.fem.conftest import STEEL, cantilever_case, make_case
 from fem_code.interface import Interface
 from fem_code.model import StructuralModel, StructuralSolver
 

@@ -1,7 +1,7 @@
 """Bad [structure] input is refused with a CaseError that names the key."""
 import pytest
 
-from conftest import STEEL, cantilever_case, make_case
+from tests.fem.conftest import STEEL, cantilever_case, make_case
 from scene.schema import CaseError
 
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import make_case
+from tests.fem.conftest import make_case
 from fem_code.model import StructuralModel
 
 E, NU, GAMMA = 200e9, 0.3, 9810.0

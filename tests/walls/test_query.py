@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import brute_closest_triangles, closest_on_segments, winding_number
+from tests.walls.conftest import brute_closest_triangles, closest_on_segments, winding_number
 from particle_code.walls import shapes
 from particle_code.walls.query import build_wall_bins, nearest_wall, refresh_wall_bins
 

@@ -1,0 +1,53 @@
+"""Small inlined helpers of the SPH pair kernels (no effects here)."""
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def separation(x, i, xs, j, per):
+    """x_i - x_j (m) as three scalars (dz = 0 in 2D), minimum image on axes with per[k] > 0."""
+    dx = x[i, 0] - xs[j, 0]
+    dy = x[i, 1] - xs[j, 1]
+    dz = 0.0
+    if per[0] > 0.0:
+        dx -= per[0] * np.rint(dx / per[0])
+    if per[1] > 0.0:
+        dy -= per[1] * np.rint(dy / per[1])
+    if x.shape[1] == 3:
+        dz = x[i, 2] - xs[j, 2]
+        if per[2] > 0.0:
+            dz -= per[2] * np.rint(dz / per[2])
+    return dx, dy, dz
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def relative(v, i, vs, j):
+    """v_i - v_j as three scalars (0 third component in 2D)."""
+    wx = v[i, 0] - vs[j, 0]
+    wy = v[i, 1] - vs[j, 1]
+    wz = v[i, 2] - vs[j, 2] if v.shape[1] == 3 else 0.0
+    return wx, wy, wz
+
+
+def kernel_args(fl):
+    """(code, w_scale, fac_scale, 1/h) of the run's kernel, the kernel arguments of every cached pair loop."""
+    ws, fs = fl.kernel.scales(fl.dim, fl.h)
+    return fl.kernel.code, ws, fs, 1.0 / fl.h
+
+
+
+# An SPH-only run smaller than this many fluid particles runs on one thread.
+# Why: a parallel launch cost 10 us to 6 ms on the shared 2-core machine (measured
+# with the 1800-particle dam break: gravity, a trivial kernel, took 6.6 ms a call with
+# 2 threads, 7 us with 1), more than such a step's whole pair work, and switching the
+# thread count per call made the remaining parallel launches slower still.
+SERIAL_BELOW = 20_000
+
+
+def choose_threads(state) -> None:
+    """One thread for a small SPH-only run (see ``SERIAL_BELOW``); larger runs keep numba's setting."""
+    if state.fluid.count < SERIAL_BELOW and getattr(state, "grains", None) is None:
+        numba.set_num_threads(1)

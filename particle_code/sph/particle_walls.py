@@ -1,0 +1,177 @@
+"""Fixed or moving wall particles as the fluid's boundary (effect ``particle_walls``).
+
+Layers of wall particles on a lattice of the fluid spacing (enough layers to
+fill the kernel support) take part in the fluid's sums.  Their pressure is
+extrapolated from the fluid each step, which balances the fluid pressure and the
+body force at the wall (Adami, Hu & Adams 2012, JCP 231:7057, eq. 27)::
+
+    p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf] / sum_f W_wf
+    rho_w = rho0 (1 + (p_w - p_b)/B)^(1/7)                          (inverse Tait)
+    v~_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf                       (no slip, eq. 22-23)
+
+Pa, kg/m^3, m/s.  Continuity, pressure and artificial viscosity use the prescribed
+wall velocity v_w, laminar viscosity uses v~_w.  Wall mass m = rho0 dp^dim.
+Regions (``[[effects.particle_walls.regions]]``, ``shape``):
+
+- ``"container"``: the walls around the inner box [min, max] (the fluid side),
+  ``layers`` thick, open at the top unless ``open_top = false``;
+- ``"block"``: a solid block [min, max] filled with wall particles (plates).
+
+Each region may move with a constant ``velocity`` (m/s); positions wrap on
+periodic axes.  a_w = 0 (constant velocity); gravity from ``[effects.gravity]``.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from scene.effects import Effect, register
+from scene.schema import Bool, Int, SectionList, Vector
+
+from ..fields import ParticleSet
+from .neighbour_search import context
+from .kernels import shape_w
+from .pairs import kernel_args, separation
+from .setup import lattice
+
+_REGIONS = {
+    "container": {"min": Vector(length="dim", unit="m", doc="inner lower corner (fluid side)"),
+                  "max": Vector(length="dim", unit="m", doc="inner upper corner"),
+                  "open_top": Bool(default=True, doc="no wall above the inner box")},
+    "block": {"min": Vector(length="dim", unit="m"), "max": Vector(length="dim", unit="m")},
+}
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def extrapolate(code, wscale, inv_h, xw, vw, xf, vf, pf, rhof, start, pairs, per, g, rho0, B, background, pw, rhow, vt):
+    """Adami et al. 2012 eq. 22-23, 27: wall pressure pw, density rhow, no-slip velocity vt."""
+    n, dim = xw.shape
+    for i in prange(n):
+        sw = 0.0
+        sp = 0.0
+        sgx = 0.0
+        sv0 = 0.0
+        sv1 = 0.0
+        sv2 = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = pairs[k]
+            dx, dy, dz = separation(xw, i, xf, j, per)
+            wk = shape_w(code, (dx * dx + dy * dy + dz * dz) ** 0.5 * inv_h)  # wscale cancels in the ratios
+            sw += wk
+            sp += pf[j] * wk
+            gx = g[0] * dx + g[1] * dy + (g[2] * dz if dim == 3 else 0.0)
+            sgx += rhof[j] * gx * wk
+            sv0 += vf[j, 0] * wk
+            sv1 += vf[j, 1] * wk
+            if dim == 3:
+                sv2 += vf[j, 2] * wk
+        if sw > 0.0:
+            p = (sp + sgx) / sw
+            pw[i] = p
+            rhow[i] = rho0 * max(1.0 + (p - background) / B, 1e-6) ** (1.0 / 7.0)
+            vt[i, 0] = 2.0 * vw[i, 0] - sv0 / sw
+            vt[i, 1] = 2.0 * vw[i, 1] - sv1 / sw
+            if dim == 3:
+                vt[i, 2] = 2.0 * vw[i, 2] - sv2 / sw
+        else:
+            pw[i] = background
+            rhow[i] = rho0
+            for q in range(dim):
+                vt[i, q] = vw[i, q]
+
+
+def region_particles(region: dict, layers: int, dp: float, dim: int) -> np.ndarray:
+    """Wall-particle positions (m) of one region, on the lattice of spacing dp."""
+    lo, hi = np.asarray(region["min"], float), np.asarray(region["max"], float)
+    if region["shape"] == "block":
+        return lattice(lo, hi, dp)
+    t = layers * dp
+    top = hi[-1] if region["open_top"] else hi[-1] + t
+    outer_lo, outer_hi = lo - t, np.append(hi[:-1] + t, top)
+    pts = lattice(outer_lo, outer_hi, dp)
+    inside = np.all((pts > lo) & (pts < hi), axis=1)
+    return pts[~inside]
+
+
+class WallParticles:
+    """The wall particles (a ParticleSet of kind "boundary") and their per-step extrapolation."""
+
+    def __init__(self, pset: ParticleSet, fluid_constants, background: float):
+        self.pset = pset
+        self.fl = fluid_constants
+        self.background = background
+        self.valid = False
+        self.wall_time = 0.0
+        self.moving = bool(np.any(pset["velocity"] != 0.0))
+
+    def invalidate(self) -> None:
+        self.valid = False
+
+    def ensure(self, state) -> ParticleSet:
+        """The wall particles with pressure, density and no-slip velocity extrapolated for this step."""
+        if not self.valid:
+            start = time.perf_counter()
+            ctx, fl, b, f = state.sph, self.fl, self.pset, state.fluid
+            g = np.zeros(3)
+            g[:fl.dim] = getattr(state, "gravity", fl.gravity)
+            code, ws, _, ih = kernel_args(fl)
+            extrapolate(code, ws, ih, b["position"], b["velocity"], f["position"], f["velocity"],
+                        f["pressure"], f["density"], ctx.bf.start, ctx.bf.pairs, ctx.period, g, fl.rho0, fl.B,
+                        self.background, b["pressure"], b["density"], b["no_slip_velocity"])
+            self.valid = True
+            self.wall_time += time.perf_counter() - start
+        return self.pset
+
+
+@register
+class ParticleWalls(Effect):
+    """Layers of wall particles with Adami-type pressure extrapolation (an alternative to wall weights)."""
+
+    name = "particle_walls"
+    phase = "after_step"
+    needs = ("fluid",)
+    requires = ("fluid_neighbours", "tait_eos")
+    parameters = {
+        "layers": Int(default=None, min=1, doc="wall thickness in spacings; default: enough to cover the support"),
+        "regions": SectionList(kind_key="shape", variants=_REGIONS,
+                               fields={"velocity": Vector(default=None, length="dim", unit="m/s",
+                                                          doc="constant wall velocity; default at rest")},
+                               doc="the wall-particle regions"),
+    }
+
+    def setup(self, state):
+        ctx = context(state)
+        fl = ctx.fl
+        layers = self.params["layers"] or int(math.ceil(fl.support / fl.dp - 1e-9))
+        pos, vel = [], []
+        for reg in self.params["regions"]:
+            pts = region_particles(reg, layers, fl.dp, fl.dim)
+            pos.append(pts)
+            v = np.zeros(fl.dim) if reg["velocity"] is None else np.asarray(reg["velocity"], float)
+            vel.append(np.tile(v, (len(pts), 1)))
+        position = np.concatenate(pos) if pos else np.zeros((0, fl.dim))
+        b = ParticleSet("boundary", len(position), fl.dim)
+        b.set("position", position, unit="m")
+        b.set("velocity", np.concatenate(vel) if vel else np.zeros((0, fl.dim)), unit="m/s")
+        b.set("mass", np.full(len(position), fl.mass), unit="kg")
+        b.add("density", fill=fl.rho0, unit="kg/m^3")
+        b.add("pressure", unit="Pa")
+        b.add("no_slip_velocity", "dim", unit="m/s")
+        bg = self.case["effects"].get("tait_eos", {}).get("background_pressure", 0.0)
+        ctx.boundary = WallParticles(b, fl, bg)
+        state.boundary = b
+        self.moving = bool(np.any(b["velocity"] != 0.0))
+
+    def run(self, state, t, dt):
+        if not self.moving:
+            return
+        fl = state.sph.fl
+        b = state.sph.boundary.pset
+        x = b["position"]
+        x += dt * b["velocity"]
+        for k in range(fl.dim):
+            if fl.period[k] > 0:
+                x[:, k] = fl.periodic_origin[k] + np.mod(x[:, k] - fl.periodic_origin[k], fl.period[k])

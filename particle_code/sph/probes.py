@@ -1,0 +1,208 @@
+"""SPH probes: pressure at a point, water height at a gauge, force on a wall region, global monitors.
+
+Each class takes ``(spec, case)`` (the ``[[probes]]`` entry and the checked case),
+has ``unit`` and ``shape`` and ``sample(state, t)``.  ``PROBE_KINDS`` maps the
+``kind`` names of ``schema.PROBES`` to them.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .constants import fluid_constants
+from .kernels import shape_fac, shape_w
+from .pairs import kernel_args, separation
+
+
+def _min_image(d: np.ndarray, period: np.ndarray) -> np.ndarray:
+    for k, p in enumerate(period):
+        if p > 0:
+            d[:, k] -= p * np.rint(d[:, k] / p)
+    return d
+
+
+class _Probe:
+    unit = ""
+    shape: tuple = ()
+    doc = ""
+
+    def __init__(self, spec: dict, case: dict):
+        self.spec = spec
+        self.fl = fluid_constants(case)
+
+
+class PressureProbe(_Probe):
+    """Pressure (Pa) at a point: Shepard interpolation over the fluid particles,
+
+        p(x) = sum_b p_b W(x - x_b) V_b / sum_b W(x - x_b) V_b,  V_b = m_b/rho_b,
+
+    normalised by the fluid's own kernel sum, so a point next to a wall (where
+    the support is cut) is not biased low; 0 when no particle is in reach.
+    """
+
+    unit = "Pa"
+    doc = "Shepard-interpolated pressure at a point"
+
+    def __init__(self, spec, case):
+        super().__init__(spec, case)
+        self.point = np.asarray(spec["point"], float)
+
+    def sample(self, state, t):
+        f = state.fluid
+        d = _min_image(f["position"] - self.point, self.fl.period)
+        r = np.sqrt(np.einsum("ij,ij->i", d, d))
+        near = np.nonzero(r < self.fl.support)[0]
+        if near.size == 0:
+            return 0.0
+        w = np.array([self.fl.kernel.w[self.fl.dim](ri, self.fl.h) for ri in r[near]])
+        vol = f["mass"][near] / f["density"][near]
+        s = np.sum(w * vol)
+        return float(np.sum(f["pressure"][near] * w * vol) / s) if s > 0 else 0.0
+
+
+class WaterHeightProbe(_Probe):
+    """Water height (m) above the gauge foot ``point``: the highest level z along the
+    gauge where the kernel sum sum_b W(x - x_b) V_b is at least 1/2 (half-filled support),
+    searched in steps of dp/4 (as DualSPHysics's gauges do) and located between the
+    two steps that bracket 1/2 by linear interpolation (without it the height moves
+    in steps of dp/4, which made small sloshing amplitudes unmeasurable)."""
+
+    unit = "m"
+    doc = "free-surface height above the gauge foot"
+
+    def __init__(self, spec, case):
+        super().__init__(spec, case)
+        self.point = np.asarray(spec["point"], float)
+        self.top = spec["top"]
+
+    def sample(self, state, t):
+        f = state.fluid
+        fl = self.fl
+        x = f["position"]
+        lateral = _min_image(x[:, :-1] - self.point[:-1], fl.period[:-1])
+        near = np.nonzero(np.sum(lateral ** 2, axis=1) < fl.support ** 2)[0]
+        if near.size == 0:
+            return 0.0
+        top = self.top if self.top is not None else x[near, -1].max() + fl.support
+        zs = np.arange(self.point[-1], top, fl.dp / 4)
+        vol = f["mass"][near] / f["density"][near]
+        code, ws, _, ih = kernel_args(fl)
+        level = _gauge_level(x[near], vol, self.point, zs, code, ws, ih)
+        return float(level - self.point[-1])
+
+
+@njit(cache=True)
+def _gauge_level(x, vol, point, zs, code, wscale, inv_h):
+    dim = x.shape[1]
+    best = point[dim - 1]
+    prev = 0.0
+    for m in range(zs.shape[0]):
+        s = 0.0
+        for j in range(x.shape[0]):
+            r2 = (x[j, dim - 1] - zs[m]) ** 2
+            for k in range(dim - 1):
+                r2 += (x[j, k] - point[k]) ** 2
+            s += wscale * shape_w(code, r2 ** 0.5 * inv_h) * vol[j]
+        if m > 0 and prev >= 0.5 > s:
+            best = zs[m - 1] + (zs[m] - zs[m - 1]) * (prev - 0.5) / (prev - s)
+        elif s >= 0.5:
+            best = zs[m]
+        prev = s
+    return best
+
+
+@njit(cache=True)
+def _wall_particle_forces(code, fscale, inv_h, xb, pb, rhob, mb, xf, pf, rhof, mf, start, pairs, per, inside, out):
+    """Pressure force (N) of the fluid on wall particles: f_b = -sum_a m_a m_b (p_a/rho_a^2 + p_b/rho_b^2) x_ba F."""
+    for i in range(xb.shape[0]):
+        if not inside[i]:
+            continue
+        for k in range(start[i], start[i + 1]):
+            j = pairs[k]
+            dx, dy, dz = separation(xb, i, xf, j, per)
+            r = (dx * dx + dy * dy + dz * dz) ** 0.5
+            f = fscale * shape_fac(code, r * inv_h)
+            s = -mf[j] * mb[i] * (pf[j] / (rhof[j] * rhof[j]) + pb[i] / (rhob[i] * rhob[i])) * f
+            out[0] += s * dx
+            out[1] += s * dy
+            if xb.shape[1] == 3:
+                out[2] += s * dz
+
+
+def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None) -> np.ndarray:
+    """Force (N, (dim,)) of the fluid on the walls inside the box [lo, hi]:
+
+    - wall particles (``particle_walls``; not a [[walls]] region): the reaction of
+      the pressure term on them;
+    - triangle walls (``region`` of [[walls]], default all): the sum of the vertex
+      reactions ``state.wall_loads.force`` that the wall effects scatter.
+    The particle program's ``wall_force`` probe adds the grains' share.
+    """
+    fl = fluid_constants(state.case)
+    out = np.zeros(3)
+    ctx = getattr(state, "sph", None)
+    if region is None and ctx is not None and ctx.boundary is not None and ctx.bf is not None:
+        b = ctx.boundary.ensure(state)
+        f = state.fluid
+        xb = b["position"]
+        inside = np.all((xb >= lo) & (xb <= hi), axis=1)
+        code, _, fs, ih = kernel_args(fl)
+        _wall_particle_forces(code, fs, ih, xb, b["pressure"], b["density"], b["mass"],
+                              f["position"], f["pressure"], f["density"], f["mass"], ctx.bf.start,
+                              ctx.bf.pairs, ctx.period, inside, out)
+    loads = getattr(state, "wall_loads", None)
+    if loads is not None and state.walls is not None:
+        walls = state.walls
+        keep = np.all((walls.vertices >= lo) & (walls.vertices <= hi), axis=1)
+        if region is not None:
+            mine = np.zeros(len(keep), bool)
+            mine[walls.region_vertices(region)] = True
+            keep &= mine
+        out[:fl.dim] += loads.force[keep].sum(axis=0)
+    return out[:fl.dim].copy()
+
+
+class MaxSpeedProbe(_Probe):
+    """max_a |v_a| (m/s) over the fluid."""
+
+    unit = "m/s"
+    doc = "largest fluid particle speed"
+
+    def sample(self, state, t):
+        v = state.fluid["velocity"]
+        return float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v)))) if len(v) else 0.0
+
+
+class KineticEnergyProbe(_Probe):
+    """sum_a m_a |v_a|^2 / 2 (J) of the fluid."""
+
+    unit = "J"
+    doc = "fluid kinetic energy"
+
+    def sample(self, state, t):
+        f = state.fluid
+        return float(0.5 * np.sum(f["mass"] * np.einsum("ij,ij->i", f["velocity"], f["velocity"])))
+
+
+class MomentumProbe(_Probe):
+    """sum_a m_a v_a (kg m/s) of the fluid, a vector."""
+
+    unit = "kg m/s"
+    doc = "fluid linear momentum"
+
+    def __init__(self, spec, case):
+        super().__init__(spec, case)
+        self.shape = (self.fl.dim,)
+
+    def sample(self, state, t):
+        f = state.fluid
+        return (f["mass"][:, None] * f["velocity"]).sum(axis=0)
+
+
+PROBE_KINDS = {
+    "pressure": PressureProbe,
+    "water_height": WaterHeightProbe,
+    "max_speed": MaxSpeedProbe,
+    "kinetic_energy": KineticEnergyProbe,
+    "momentum": MomentumProbe,
+}

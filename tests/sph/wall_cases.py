@@ -1,0 +1,38 @@
+"""Helpers of the wall-weight tests: load a case (its [[walls]] included), measure hydrostatics."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+
+def simulation(path, overrides=()):
+    """The particle program's simulation of ``path``, walls built from its ``[[walls]]``."""
+    import particle_code.catalogue  # noqa: F401  (registers the effects)
+    from particle_code.program import Simulation
+
+    return Simulation.from_file(path, list(overrides))
+
+
+def wall_force_on_fluid(state):
+    """Total force (N) of the wall terms on the fluid this step (pressure, viscous, repulsion)."""
+    return state.wall_sph.force.sum(axis=(0, 1))
+
+
+def vertical_reaction(state):
+    """Total vertical force (N) of the fluid on all wall vertices this step (positive down)."""
+    return -float(state.wall_loads.force[:, -1].sum())
+
+
+def hydrostatic_errors(state, H, depth_min):
+    """(pressure L2 error / (rho0 g H) over particles deeper than depth_min, max speed / sqrt(g H))."""
+    f = state.fluid
+    fl = state.sph.fl
+    g = float(np.linalg.norm(fl.gravity))
+    z = f["position"][:, -1]
+    deep = (H - z) > depth_min
+    p_ref = fl.rho0 * g * (H - z[deep])
+    err = math.sqrt(np.mean((f["pressure"][deep] - p_ref) ** 2)) / (fl.rho0 * g * H)
+    vmax = float(np.sqrt((f["velocity"] ** 2).sum(axis=1)).max())
+    return err, vmax / math.sqrt(g * H)
