@@ -44,11 +44,12 @@ def coupling_hash(case: dict) -> str:
 class Link:
     """This program's side of the coupling: local communicator and intercommunicator."""
 
-    def __init__(self, program: str, local, inter, timeout: float):
+    def __init__(self, program: str, local, inter, timeout: float, startup_timeout: float):
         self.program = program
         self.local = local
         self.inter = inter
         self.timeout = timeout
+        self.startup_timeout = startup_timeout  # handshake: the partner may still be building its model
         self.partner = "fem" if program == "particle" else "particle"
         self.header = np.zeros(4)
         self.payload_size: dict[int, int] = {}  # values per message kind, fixed at the handshake
@@ -58,7 +59,7 @@ class Link:
         return self.local.rank == 0
 
     # -- watchdog ------------------------------------------------------------
-    def _wait(self, request, what: str, step: int, others=(), patient: bool = True):
+    def _wait(self, request, what: str, step: int, others=(), patient: bool = True, timeout: float | None = None):
         """Wait for a receive; abort the job if the partner stays silent past the timeout.
 
         ``patient``: the partner may be computing for long, so poll with a growing
@@ -66,16 +67,17 @@ class Link:
         data is on its way and we poll tightly.  Testing ``others`` too lets MPI
         progress a pre-posted payload while we wait for its header.
         """
+        limit = self.timeout if timeout is None else timeout
         start = time.monotonic()
         pause = 2e-5
         while not request.Test():
             for r in others:
                 r.Test()
-            if time.monotonic() - start > self.timeout:
+            if time.monotonic() - start > limit:
                 request.Cancel()
                 raise CouplingError(
                     f"{self.program} side, coupling step {step}: no {what} from the {self.partner} program "
-                    f"within {self.timeout:g} s (partner dead or hung)")
+                    f"within {limit:g} s (partner dead or hung)")
             if patient:
                 time.sleep(pause)
                 pause = min(pause * 1.5, 1e-3)
@@ -93,7 +95,7 @@ class Link:
         other_size = np.zeros(1, dtype=np.int64)
         req = self.inter.Irecv(other_size, source=0, tag=TAG_HANDSHAKE)
         self.inter.Send(size, dest=0, tag=TAG_HANDSHAKE)
-        self._wait(req, "handshake", step)
+        self._wait(req, "handshake", step, timeout=self.startup_timeout)
         other = bytearray(int(other_size[0]))
         req = self.inter.Irecv([other, MPI.BYTE], source=0, tag=TAG_HANDSHAKE)
         self.inter.Send([mine, MPI.BYTE], dest=0, tag=TAG_HANDSHAKE)
@@ -131,17 +133,18 @@ class Link:
         self.inter.Send(np.array([kind, step, t, data.size], dtype=np.float64), dest=0, tag=TAG_HEADER)
         self.inter.Send(data, dest=0, tag=TAG_PAYLOAD)
 
-    def receive(self, expect: int, step: int, t: float, out: np.ndarray) -> int:
+    def receive(self, expect: int, step: int, t: float, out: np.ndarray, timeout: float | None = None) -> int:
         """Receive a message of kind ``expect`` for ``step`` at time ``t`` into ``out``; return its kind.
 
         A ``STOP`` is returned as such (the partner ended cleanly); anything else
-        that does not match is an error, never a silent skip.
+        that does not match is an error, never a silent skip.  ``timeout`` (s)
+        replaces the link's watchdog limit for this message.
         """
         if not (out.flags.c_contiguous and out.dtype == np.float64 and out.size == self.payload_size[expect]):
             raise ValueError("receive buffer must be contiguous float64 of the handshake's payload size")
         header = self.inter.Irecv(self.header, source=0, tag=TAG_HEADER)
         payload = self.inter.Irecv(out.reshape(-1), source=0, tag=TAG_PAYLOAD)
-        self._wait(header, KIND_NAMES[expect], step, others=(payload,))
+        self._wait(header, KIND_NAMES[expect], step, others=(payload,), timeout=timeout)
         kind, their_step, their_t, n = self.header
         if int(kind) == STOP or int(n) != out.size:
             payload.Cancel()
@@ -161,7 +164,7 @@ class Link:
         return int(kind)
 
 
-def connect(program: str, timeout: float) -> Link:
+def connect(program: str, timeout: float, startup_timeout: float | None = None) -> Link:
     """Split COMM_WORLD by program and join the partner through an intercommunicator."""
     from mpi4py import MPI
 
@@ -177,7 +180,7 @@ def connect(program: str, timeout: float) -> Link:
     other = next(c for c in programs if c != color)
     remote_leader = next(i for i, (c, _) in enumerate(colors) if c == other)
     inter = local.Create_intercomm(0, world, remote_leader, tag=77)
-    return Link(program, local, inter, timeout)
+    return Link(program, local, inter, timeout, startup_timeout or timeout)
 
 
 def abort(message: str, code: int = 1) -> None:

@@ -18,6 +18,9 @@ SECTIONS = {
         "checkpoint_interval": Int(default=None, min=1, doc="write a checkpoint every this many coupling steps"),
         "receive_timeout": Float(default=30.0, positive=True, unit="s",
                                  doc="a partner silent this long is taken as dead and the job ends"),
+        "startup_timeout": Float(default=600.0, positive=True, unit="s",
+                                 doc="the same for the first coupling step, which includes the partner's "
+                                     "set-up (numba compilation on a cold cache, wall-weight tables)"),
     }),
 }
 

@@ -73,6 +73,11 @@ def _fail(program: str, out_dir: Path, summary: dict, err: BaseException) -> Non
     abort(message)
 
 
+def _first_timeout(case: dict, step: int, first: int) -> float | None:
+    """The watchdog limit of a step's receive: longer for the first, which holds the partner's set-up."""
+    return case["coupling"]["startup_timeout"] if step == first else None
+
+
 def _checkpoint_due(case: dict, step: int) -> bool:
     k = case["coupling"]["checkpoint_interval"]
     return k is not None and (step + 1) % k == 0
@@ -103,7 +108,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
     out_dir = Path(out_dir)
     summary = {"program": "particle", "status": "failed", "ranks": {"particle": 1}}
     try:
-        link = connect("particle", case["coupling"]["receive_timeout"])
+        link = connect("particle", case["coupling"]["receive_timeout"], case["coupling"]["startup_timeout"])
         local = link.local
         saved = _read_particle_checkpoint(restart) if restart else None
         first = saved["step"] if saved else 0
@@ -172,7 +177,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
                     forces += wall_impulse / elapsed
                 _injected_fault("particle", step, forces)
                 link.send(FORCES, step, t1, forces)
-                if link.receive(MOTION, step, t1, motion) == STOP:
+                if link.receive(MOTION, step, t1, motion, _first_timeout(case, step, first)) == STOP:
                     raise CouplingError(f"particle side: the structure stopped at coupling step {step}")
             local.Bcast(motion, root=0)
             exchange_time += time.perf_counter() - t0
@@ -251,7 +256,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
     out_dir = Path(out_dir)
     summary = {"program": "fem", "status": "failed", "ranks": {"fem": 1}}
     try:
-        link = connect("fem", case["coupling"]["receive_timeout"])
+        link = connect("fem", case["coupling"]["receive_timeout"], case["coupling"]["startup_timeout"])
         if link.local.size > 1:
             raise CouplingError("fem side: the structure program runs on one rank; use --fem-ranks 1")
         start = time.perf_counter()
@@ -291,7 +296,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
         for step in range(first, n_steps):
             t1 = (step + 1) * dt_c
             t0 = time.perf_counter()
-            if link.receive(FORCES, step, t1, forces) == STOP:
+            if link.receive(FORCES, step, t1, forces, _first_timeout(case, step, first)) == STOP:
                 raise CouplingError(f"fem side: the particle program stopped at coupling step {step}")
             t2 = time.perf_counter()
             F = forces.reshape(nv, 3)

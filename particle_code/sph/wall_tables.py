@@ -94,7 +94,11 @@ def _gauss(n: int):
 
 
 # ----------------------------------------------------------------- integrands
-@njit(cache=True)
+# The table builders take the kernel functions as arguments.  numba cannot cache
+# functions typed on other functions (saving their index fails), and it need not:
+# the tables they build are cached on disk (``_cache_file``).  The lookups below
+# are cached as usual.
+@njit
 def _g(kind, w, dwdr, t):
     """The radial integrand at distance t (h = 1).
 
@@ -130,7 +134,7 @@ def _add_breaks(lo, hi, Q, extra, out):
     return m
 
 
-@njit(cache=True)
+@njit
 def _radial_t(kind, w, dwdr, a, b, Q, c0, c2, xg, wg):
     """int_a^b g(t) t (c0 + c2 t^2) dt (h = 1), Gauss between the knots (3D shells)."""
     if b > Q:
@@ -149,7 +153,7 @@ def _radial_t(kind, w, dwdr, a, b, Q, c0, c2, xg, wg):
     return total
 
 
-@njit(cache=True)
+@njit
 def surface_integral(kind, w, dwdr, dim, rho, Rs, weight_cos, Q, xg, wg):
     """Integral of g(|x - y|) over a sphere/circle of radius Rs at distance rho from its centre.
 
@@ -244,7 +248,7 @@ def _geometry(d, k):
     return Rc + d, Rc, -1.0      # fluid outside: Omega = |y| < Rc
 
 
-@njit(cache=True)
+@njit
 def volume_integral(kind, w, dwdr, dim, d, k, Q, xg, wg, npow=0):
     """int_Omega g dV for a particle at signed distance d from a wall of curvature k (h = 1).
 
@@ -281,7 +285,7 @@ def volume_integral(kind, w, dwdr, dim, d, k, Q, xg, wg, npow=0):
     return total
 
 
-@njit(cache=True)
+@njit
 def wall_gradient(w, dwdr, dim, d, k, Q, xg, wg):
     """G(d, k) = int_wall W cos(phi) dA = -dZ/dd (h = 1)."""
     rho, Rc, sgn = _geometry(d, k)
@@ -290,7 +294,7 @@ def wall_gradient(w, dwdr, dim, d, k, Q, xg, wg):
     return surface_integral(0, w, dwdr, dim, rho, Rc, True, Q, xg, wg)
 
 
-@njit(cache=True)
+@njit
 def _fill(w, dwdr, dim, qs, ks, Q, xg, wg, Z, G, N):
     for a in range(qs.shape[0]):
         for b in range(ks.shape[0]):
@@ -416,7 +420,7 @@ def _compute_tables(kernel: str, dim: int) -> WallTables:
                       Zc - Zf[flat], Gc - Gf[flat], Nc - Nf[flat], float(n_full), mnn, mtt)
 
 
-@njit(cache=True)
+@njit
 def _fill_moments(w, dwdr, dim, qs, Q, xg, wg, mnn, mtt):
     """M_nn = int_Omega (W'/r) e_n^2 dV; M_tt from the trace int_Omega r W' dV = M_nn + (dim-1) M_tt."""
     for a in range(qs.shape[0]):
@@ -515,7 +519,7 @@ def exact(kernel: str, dim: int, q: float, k: float = 0.0, n_gauss: int = 32):
 
 
 # ----------------------------------------------------------------- right-angle creases
-@njit(cache=True)
+@njit
 def _projected(kind, w, dwdr, dim, rho, Q, xg, wg):
     """The kernel seen in the plane normal to a crease: g itself in 2D, its line integral in 3D."""
     if dim == 2:
@@ -523,7 +527,7 @@ def _projected(kind, w, dwdr, dim, rho, Q, xg, wg):
     return surface_integral(kind, w, dwdr, 2, rho, np.inf, False, Q, xg, wg)
 
 
-@njit(cache=True)
+@njit
 def _quadrant_strip(kind, w, dwdr, dim, s, d2, Q, xg, wg):
     """int_{d2}^{sqrt(Q^2 - s^2)} g2(sqrt(s^2 + t^2)) dt: the quadrant's slice at depth s behind wall 1."""
     if abs(s) >= Q:
@@ -554,7 +558,7 @@ def _quadrant_strip(kind, w, dwdr, dim, s, d2, Q, xg, wg):
     return total
 
 
-@njit(cache=True)
+@njit
 def _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq):
     """Zq[a, b] = int_{s1 > q_a, s2 > q_b} g2 (the quadrant behind two orthogonal walls at q_a, q_b).
 
@@ -645,7 +649,7 @@ def quadrant_lookup(q1, q2, q0, dq, z, g, n, Q):
 
 
 # ----------------------------------------------------------------- lattice-consistent variant
-@njit(cache=True)
+@njit
 def _fill_lattice(w, dwdr, dim, qs, Q, a, z, g, n, mnn, mtt):
     """Sums over wall particles at depth (j + 1/2) a behind the wall, tangentially aligned with x.
 
