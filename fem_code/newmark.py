@@ -19,7 +19,7 @@ the driver owns dt.  Units: u m, v m/s, a m/s^2, f N, t s.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse.linalg import splu

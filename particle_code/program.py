@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -219,7 +220,8 @@ def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
         sim = Simulation(case)
         summary = sim.run(out_dir, progress=progress)
         code = 0
-    except (SimulationFailed, FloatingPointError, RuntimeError, ValueError) as err:
+    except Exception as err:  # the run contract: a failed run still says why in its summary
+        traceback.print_exc()
         summary = sim.summary("failed", f"{type(err).__name__}: {err}") if sim else {
             "program": "particle", "status": "failed", "error": f"{type(err).__name__}: {err}",
             "ranks": {"particle": 1}}

@@ -13,8 +13,7 @@ import tomllib
 from pathlib import Path
 
 from . import effects
-from .schema import (Choice, Dynamic, Float, Int, Section, SectionList, Text, CaseError,
-                     _Context, validate_table)
+from .schema import CaseError, Choice, Dynamic, Float, Int, Section, Text, _Context, validate_table
 
 CORE_SCHEMA = {
     "case": Section(doc="identity of the scene", fields={
@@ -145,5 +144,3 @@ def programs(case: dict) -> list[str]:
         out.append("fem")
     return out
 
-
-__all__ = ["load_case", "programs", "apply_override", "full_schema", "CaseError", "SectionList", "Choice"]

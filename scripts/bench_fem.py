@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-SIZES = [(8, 0.1, 4), (16, 0.05, 6), (32, 0.04, 8)]   # per 90 deg, axial size (m), elements per L_b
+SIZES = [(8, 0.1, 4), (16, 0.05, 6), (48, 0.03, 8)]   # per 90 deg, axial size (m), elements per L_b: 7k, 22k, 103k DOF
 STEPS = 20
 
 

@@ -48,6 +48,6 @@ SERIAL_BELOW = 20_000
 
 
 def choose_threads(state) -> None:
-    """One thread for a small SPH-only run (see ``SERIAL_BELOW``); larger runs keep numba's setting."""
-    if state.fluid.count < SERIAL_BELOW and getattr(state, "grains", None) is None:
-        numba.set_num_threads(1)
+    """One thread for a small SPH-only run (see ``SERIAL_BELOW``); larger runs all of numba's threads."""
+    small = state.fluid.count < SERIAL_BELOW and getattr(state, "grains", None) is None
+    numba.set_num_threads(1 if small else numba.config.NUMBA_NUM_THREADS)

@@ -9,7 +9,7 @@ the initial pressure field and the regions the liquid fills initially
 """
 from __future__ import annotations
 
-from scene.schema import CaseError, Choice, Float, Int, Section, SectionList, Text, Vector
+from scene.schema import CaseError, Choice, Float, Section, SectionList, Vector
 
 from .kernels import KERNELS
 

@@ -121,7 +121,7 @@ def box(lo, hi, spacing: float, open_top: bool = False, inward: bool = True,
     if lo.shape != (3,) or hi.shape != (3,) or np.any(hi <= lo):
         raise ValueError(f"box: need 3-vectors with lo < hi; got lo={lo.tolist()}, hi={hi.tolist()}")
     size = hi - lo
-    parts, normals = [], []
+    parts = []
     for axis in range(3):
         a1, a2 = (axis + 1) % 3, (axis + 2) % 3
         u = np.zeros(3)

@@ -7,7 +7,6 @@ and attached to the state (the ``[[walls]]`` section is the walls module's).
 """
 from __future__ import annotations
 
-import numpy as np
 
 from scene import effects as fx
 from scene.case import CORE_SCHEMA

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from tests.dem.harness import make_case, material, simulation
-from particle_code.dem.bodies import rotation_matrix_np
 from particle_code.walls.shapes import plane_patch
 
 STEPS = 10_000

@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 
-from tests.fem.conftest import STEEL, cantilever_case, make_case
-from fem_code.interface import Interface
+from tests.fem.conftest import STEEL, make_case
 from fem_code.model import StructuralModel, StructuralSolver
 
 

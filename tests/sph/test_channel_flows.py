@@ -4,8 +4,6 @@ VALIDATION.md target: profile error < 1 % of u_max (plate speed for Couette).
 Compared with the series solution at the same time t = 0.6 s (within 0.3 % of steady).
 Resolution L/40, Morris quintic, h = dp.
 """
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

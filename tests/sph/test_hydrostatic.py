@@ -3,8 +3,6 @@
 Targets after settling: pressure L2 error over particles deeper than 3 dp < 2 % of
 rho0 g H; max speed < 1e-3 sqrt(g H); no particle outside the box.
 """
-import sys
-from pathlib import Path
 
 import numpy as np
 

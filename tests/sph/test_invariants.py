@@ -1,8 +1,6 @@
 """Invariants: closed box without walls' forces conserves mass exactly and momentum to round-off;
 a symmetric set-up stays symmetric."""
-import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 

@@ -2,8 +2,6 @@
 (VALIDATION.md). Particle walls; one cycle of base acceleration, then free motion;
 period from the zero crossings of the water height next to the left wall (the gauge
 interpolates the level between its dp/4 steps). Wendland C2, h = 1.5 dp, L/dp = 40."""
-import sys
-from pathlib import Path
 
 import numpy as np
 

@@ -10,8 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import sys
-from pathlib import Path
 
 from tests.sph import harness
 from tests.sph import wall_cases as wcs

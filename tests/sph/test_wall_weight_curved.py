@@ -30,9 +30,7 @@ import math
 import types
 
 import numpy as np
-import pytest
 
-from particle_code.sph import wall_tables as wt
 from particle_code.sph import wall_weight as ww
 from particle_code.sph.kernels import KERNELS
 
