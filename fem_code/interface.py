@@ -46,7 +46,10 @@ class Interface:
         self.triangles = _triangulate(mesh, facets, local, self.vertices)  # (T, 3) int
         self.ndof = 3 * _nscalar(mesh, order)
         self.dofs = (3 * self.nodes[:, None] + np.arange(3)[None, :])      # (V, 3) global DOFs
-        if transfer == "consistent":
+        if transfer == "consistent" and corners.shape[0] == 4:
+            Ms, self._B = _triangle_hat_maps(mesh, order, facets, self.vertices, self.triangles)
+            self._Ms = splu(Ms.tocsc(), permc_spec="MMD_AT_PLUS_A")
+        elif transfer == "consistent":
             q1 = scalar_element(mesh, 1)
             qn = scalar_element(mesh, order)
             fb1 = FacetBasis(mesh, q1, facets=facets, intorder=2 * order + 2)
@@ -94,6 +97,64 @@ def _nscalar(mesh, order: int) -> int:
     from skfem import Basis
 
     return Basis(mesh, scalar_element(mesh, order), intorder=1).N
+
+
+def _triangle_hat_maps(mesh, order: int, facets, verts, triangles):
+    """Surface mass M_s (V, V) and load map B (N_scalar, V) of the triangle hats on quad facets.
+
+    The particle side computes its vertex loads on the exported triangles (two
+    per quadrilateral facet), i.e. against the hat functions phi_a that are
+    linear on each triangle.  The traction is reconstructed in the same space:
+    M_s,ab = int phi_a phi_b dA, f_i = int N_i tau dA with tau = sum_b phi_b tau_b.
+    (With the facets' bilinear Q1 functions instead, the triangle loads of a
+    uniform pressure come back as a checkerboard traction.)  The hats are
+    evaluated at the facet quadrature points through the barycentric
+    coordinates of the point's projection on the facet's nearer triangle;
+    sum_a phi_a = 1 at every point, so total force and moment stay exact in the
+    discrete sense whatever the quadrature error of the kinked integrand.
+    """
+    from scipy.sparse import coo_matrix
+
+    fbn = FacetBasis(mesh, scalar_element(mesh, order), facets=facets, intorder=2 * order + 6)
+    x = fbn.global_coordinates().value            # (3, F, Q)
+    w = fbn.dx                                    # (F, Q) quadrature weights times the area element
+    nf, nq = w.shape
+    nv = len(verts)
+    tri = triangles.reshape(nf, 2, 3)             # _triangulate writes two triangles per quad, in facet order
+    best = np.full((nf, nq), -np.inf)
+    lam = np.zeros((nf, nq, 3))
+    who = np.zeros((nf, nq, 3), dtype=np.int64)
+    for h in range(2):
+        a, b, c = (verts[tri[:, h, k]] for k in range(3))   # (F, 3)
+        e1, e2 = b - a, c - a
+        d = np.moveaxis(x, 0, -1) - a[:, None, :]            # (F, Q, 3)
+        g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+        det = g11 * g22 - g12 * g12
+        r1, r2 = (d * e1[:, None]).sum(2), (d * e2[:, None]).sum(2)
+        l1 = (g22[:, None] * r1 - g12[:, None] * r2) / det[:, None]
+        l2 = (g11[:, None] * r2 - g12[:, None] * r1) / det[:, None]
+        bary = np.stack([1 - l1 - l2, l1, l2], axis=-1)     # (F, Q, 3)
+        worst = bary.min(axis=-1)
+        take = worst > best
+        best = np.where(take, worst, best)
+        lam[take] = bary[take]
+        who[take] = np.broadcast_to(tri[:, h, None, :], (nf, nq, 3))[take]
+    lam = np.clip(lam, 0.0, None)
+    lam /= lam.sum(axis=-1, keepdims=True)
+    # M_s: sum over points of w phi_a phi_b for the three hats of the point's triangle
+    rows = np.repeat(who, 3, axis=-1).ravel()
+    cols = np.tile(who, (1, 1, 3)).ravel()
+    vals = (w[..., None, None] * lam[..., :, None] * lam[..., None, :]).reshape(nf, nq, 9).ravel()
+    Ms = coo_matrix((vals, (rows, cols)), shape=(nv, nv)).tocsr()
+    # B: sum over points of w N_i phi_b
+    r, c, v = [], [], []
+    for k in range(fbn.element_dofs.shape[0]):
+        Nk = fbn.basis[k][0].value                           # (F, Q)
+        r.append(np.broadcast_to(fbn.element_dofs[k][:, None, None], (nf, nq, 3)).ravel())
+        c.append(who.ravel())
+        v.append(((w * Nk)[..., None] * lam).ravel())
+    B = coo_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(fbn.N, nv)).tocsr()
+    return Ms, B
 
 
 def _triangulate(mesh, facets, local, verts) -> np.ndarray:

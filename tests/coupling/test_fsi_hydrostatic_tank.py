@@ -49,10 +49,6 @@ def test_reaction_equals_water_weight(fsi_run):
     assert np.hypot(reaction[0], reaction[1]) < 0.01 * weight
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: wall_mid radial displacement 9.78e-8 m coupled vs 8.81e-8 m FEM alone (+11 %): "
-    "+7 % from the vertex-force transfer on this coarse wet surface (the same analytic pressure sent as "
-    "vertex forces gives 9.45e-8 m), +3.5 % from the SPH wall-weight load; target 5 %"))
 def test_wall_displacement_matches_fem_alone(fsi_run):
     from fem_code.model import StructuralModel
     from scene.case import load_case
