@@ -116,7 +116,7 @@ def _triangle_hat_maps(mesh, order: int, facets, verts, triangles):
     from scipy.sparse import coo_matrix
 
     fbn = FacetBasis(mesh, scalar_element(mesh, order), facets=facets, intorder=2 * order + 6)
-    x = fbn.global_coordinates().value            # (3, F, Q)
+    x = np.asarray(fbn.global_coordinates())      # (3, F, Q)
     w = fbn.dx                                    # (F, Q) quadrature weights times the area element
     nf, nq = w.shape
     nv = len(verts)
@@ -149,7 +149,7 @@ def _triangle_hat_maps(mesh, order: int, facets, verts, triangles):
     # B: sum over points of w N_i phi_b
     r, c, v = [], [], []
     for k in range(fbn.element_dofs.shape[0]):
-        Nk = fbn.basis[k][0].value                           # (F, Q)
+        Nk = np.asarray(fbn.basis[k][0])                     # (F, Q)
         r.append(np.broadcast_to(fbn.element_dofs[k][:, None, None], (nf, nq, 3)).ravel())
         c.append(who.ravel())
         v.append(((w * Nk)[..., None] * lam).ravel())
