@@ -137,8 +137,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         series = TimeSeries()
         series.declare("interface_force", "N", "total force of the particles on the interface (x, y, z)")
         series.declare("interface_moment", "N m", "total moment about the origin of the interface forces")
-        for name, probe in sim.probes:
-            series.declare(name, probe.unit, getattr(probe, "doc", ""))
+        sim.declare_probes(series)
         if saved:
             _restore_particles(sim, saved)
             _restore_series(series, saved["series"])

@@ -137,6 +137,11 @@ class Simulation:
         return self.state.t >= end * (1 - 1e-12) or (max_steps is not None and self.state.steps >= max_steps)
 
     # -- a whole run ---------------------------------------------------------
+    def declare_probes(self, series: TimeSeries) -> None:
+        """One dataset per probe of the case, with its unit."""
+        for name, probe in self.probes:
+            series.declare(name, probe.unit, getattr(probe, "doc", ""))
+
     def sample_probes(self) -> dict:
         return {name: probe.sample(self.state, self.state.t) for name, probe in self.probes}
 
@@ -146,8 +151,7 @@ class Simulation:
         case, state = self.case, self.state
         t_end = case["time"]["end"]
         series = timeseries or TimeSeries()
-        for name, probe in self.probes:
-            series.declare(name, probe.unit, getattr(probe, "doc", ""))
+        self.declare_probes(series)
         snapshots = None
         last_snap = -1
         if out_dir is not None:
