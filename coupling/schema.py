@@ -21,6 +21,17 @@ SECTIONS = {
         "startup_timeout": Float(default=600.0, positive=True, unit="s",
                                  doc="the same for the first coupling step, which includes the partner's "
                                      "set-up (numba compilation on a cold cache, wall-weight tables)"),
+        "stability": Section(doc="stop an unstable staggered run (coupling/stability.py)", fields={
+            "guard": Choice(default="auto", choices=("auto", "energy", "off"),
+                            doc="energy: end the run with an error when the structure's energy grows past "
+                                "what the fluid's mean load can supply; auto: energy when fluid or grains "
+                                "load the interface, off for a prescribed load"),
+            "window": Int(default=20, min=2, doc="coupling steps over which the energy growth is measured"),
+            "growth": Float(default=1.5, min=1.0, doc="energy factor over the window that counts as growing"),
+            "ceiling": Float(default=5.0, positive=True,
+                             doc="energy / (mean interface force . displacement) beyond which growth is "
+                                 "unstable (a stable run under a dead load stays below 1)"),
+        }),
     }),
 }
 

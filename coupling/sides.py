@@ -119,14 +119,13 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         else:
             vertices = triangles = None
         vertices, triangles = local.bcast((vertices, triangles), root=0)
-        if local.size > 1 and (case.get("fluid") is not None or case.get("granular") is not None):
-            raise CouplingError("particle side: particles on several ranks need the domain decomposition, "
-                                "which is not built yet; run with --particle-ranks 1")
+        if local.size > 1 and case.get("granular") is not None:
+            raise CouplingError("particle side: DEM grains run on one rank; run with --particle-ranks 1")
         nv, nt = len(vertices), len(triangles)
         link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
         blocks = [_owned_block(nt, r, local.size) for r in range(local.size)]
         patches = InterfacePatches(vertices, triangles, blocks[local.rank])
-        sim = Simulation(case, interface=patches)
+        sim = Simulation(case, interface=patches, comm=local)
         state = sim.state
         dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
         impulse = np.zeros_like(patches.triangle_load)
@@ -139,13 +138,14 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         series.declare("interface_moment", "N m", "total moment about the origin of the interface forces")
         sim.declare_probes(series)
         if saved:
-            _restore_particles(sim, saved)
+            sim.restore(saved["t"], saved["steps"], saved["sets"])
+            patches.move(saved["interface"]["displacement"], saved["interface"]["velocity"])
             _restore_series(series, saved["series"])
         snapshots = ParticleSnapshots(out_dir, state.dim) if link.leader and state.particle_sets() else None
         snap_dt = case["output"]["snapshot_interval"] or math.inf
         next_snap = state.t + snap_dt
-        if snapshots is not None:
-            snapshots.write(state.steps, state.t, state.particle_sets())
+        if state.particle_sets():
+            sim.write_snapshot(snapshots)
         bar = Progress(case["time"]["end"], progress if link.leader else "none",
                        label=f"particle {case['case']['name']}")
         start = time.perf_counter()
@@ -156,7 +156,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             wall_impulse.fill(0.0)
             elapsed, substeps = 0.0, 0
             while state.t < t1 * (1 - 1e-12):
-                limit = sim.step.max_time_step(state)
+                limit = sim.stability_limit()
                 dt = min(case["time"]["dt"] or case["time"]["cfl"] * limit, t1 - state.t)
                 sim.advance(dt)
                 impulse += patches.triangle_load * dt
@@ -182,24 +182,26 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             exchange_time += time.perf_counter() - t0
             m = motion.reshape(2, nv, 3)
             patches.move(m[0], m[1])
+            values = sim.sample_probes()  # collective, as the gathers below
             if link.leader:
                 series.sample(t1, {"interface_force": forces.sum(axis=0),
-                                   "interface_moment": np.cross(patches.vertices, forces).sum(axis=0),
-                                   **sim.sample_probes()})
-                if _checkpoint_due(case, step):
-                    _write_particle_checkpoint(out_dir, step + 1, sim, series)
-                if snapshots is not None and (t1 >= next_snap * (1 - 1e-12) or step == n_steps - 1):
-                    snapshots.write(state.steps, state.t, state.particle_sets())
-                    next_snap += snap_dt
+                                   "interface_moment": np.cross(patches.vertices, forces).sum(axis=0), **values})
+            if _checkpoint_due(case, step):
+                view = sim.output_state()
+                if link.leader:
+                    _write_particle_checkpoint(out_dir, step + 1, view, series)
+            if state.particle_sets() and (t1 >= next_snap * (1 - 1e-12) or step == n_steps - 1):
+                sim.write_snapshot(snapshots)
+                next_snap += snap_dt
             bar.update(t1, step + 1)
         if link.leader:
             link.send(STOP, n_steps, state.t)
         bar.close()
         sim.wall_time = time.perf_counter() - start
+        summary = sim.summary("ok")  # collective (particle counts)
         if not link.leader:
             return 0
         series.write(out_dir / ".timeseries.particle.h5")
-        summary = sim.summary("ok")
         summary["ranks"] = {"particle": local.size}
         summary["coupling"] = {"steps": n_steps, "first_step": first, "dt": dt_c, "interface_vertices": nv,
                                "interface_triangles": nt, "exchange_wall_time_s": round(exchange_time, 6)}
@@ -210,17 +212,17 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         return 1
 
 
-def _write_particle_checkpoint(out_dir: Path, step: int, sim, series: TimeSeries) -> None:
+def _write_particle_checkpoint(out_dir: Path, step: int, state, series: TimeSeries) -> None:
     folder = out_dir / "checkpoint"
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / "particle.h5.tmp"
     with h5py.File(tmp, "w") as f:
-        f.attrs.update(step=step, t=sim.state.t, steps=sim.state.steps)
-        for pset in sim.state.particle_sets():
+        f.attrs.update(step=step, t=state.t, steps=state.steps)
+        for pset in state.particle_sets():
             for name, a in pset.arrays.items():
                 f[f"sets/{pset.kind}/{name}"] = a
-        f["interface/displacement"] = sim.state.interface.displacement
-        f["interface/velocity"] = sim.state.interface.velocity
+        f["interface/displacement"] = state.interface.displacement
+        f["interface/velocity"] = state.interface.velocity
         for name, a in _series_state(series).items():
             f[f"series/{name}"] = a
     os.replace(tmp, folder / "particle.h5")
@@ -237,20 +239,12 @@ def _read_particle_checkpoint(restart: Path) -> dict:
                 "series": {n: f[f"series/{n}"][()] for n in f["series"]}}
 
 
-def _restore_particles(sim, saved: dict) -> None:
-    state = sim.state
-    state.t, state.steps = saved["t"], saved["steps"]
-    for kind, arrays in saved["sets"].items():
-        pset = state.particle_set(kind)
-        for name, a in arrays.items():
-            pset.set(name, a)
-    state.interface.move(saved["interface"]["displacement"], saved["interface"]["velocity"])
-
-
 # ----------------------------------------------------------------------------- structure side
 def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path | None = None) -> int:
     from fem_code.model import StructuralModel, StructuralSolver
     from fem_code.newmark import State
+
+    from .stability import EnergyGuard
 
     out_dir = Path(out_dir)
     summary = {"program": "fem", "status": "failed", "ranks": {"fem": 1}}
@@ -291,6 +285,8 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
         if saved:
             _restore_series(series, {k[7:]: v for k, v in saved.items() if k.startswith("series_")})
         bar = Progress(case["time"]["end"], progress, label=f"fem {case['case']['name']}")
+        guard = EnergyGuard(case)  # ends an unstable staggered run (interface energy growing)
+        summary["stability"] = guard.report
         solve_time = exchange_time = 0.0
         for step in range(first, n_steps):
             t1 = (step + 1) * dt_c
@@ -301,6 +297,8 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             F = forces.reshape(nv, 3)
             solver.step(F)  # one dt_c: the effective matrix stays factorised
             t3 = time.perf_counter()
+            energy = solver.energy()
+            guard.check(step, t1, F, solver.interface_displacements(), energy["kinetic"] + energy["strain"])
             motion = np.concatenate([solver.interface_displacements().ravel(), solver.interface_velocities().ravel()])
             _injected_fault("fem", step, motion)
             link.send(MOTION, step, t1, motion)
@@ -308,7 +306,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             solve_time += t3 - t2
             u = solver.u.reshape(-1, 3)
             series.sample(t1, {"reaction": solver.reactions(), "applied_force": F.sum(axis=0),
-                               "energy_balance": solver.energy()["balance"],
+                               "energy_balance": energy["balance"],
                                **{f"{n}_displacement": u[k] for n, k in model.monitors.items()}})
             if _checkpoint_due(case, step):
                 _write_fem_checkpoint(out_dir, step + 1, solver, series)

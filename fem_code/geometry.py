@@ -104,10 +104,16 @@ def cantilever(length: float, width: float, height: float, divisions) -> MeshHex
 def plate(length: float, width: float, thickness: float, divisions) -> MeshHex:
     """Flat plate / wall panel [0, L] x [0, W] x [0, t] (thickness along z).
     Regions: ``bottom`` (z = 0), ``top`` (z = t), ``edge_x0``, ``edge_x1``,
-    ``edge_y0``, ``edge_y1`` and the box faces."""
-    return box((length, width, thickness), divisions, {
+    ``edge_y0``, ``edge_y1``, ``edges`` (all four edge faces: support it
+    ``fix = "xyz"`` for a panel clamped along its edges), ``wetted`` (= ``top``,
+    the face a liquid above the panel wets) and the box faces."""
+    mesh = box((length, width, thickness), divisions, {
         "bottom": (2, 0.0), "top": (2, thickness), "edge_x0": (0, 0.0), "edge_x1": (0, length),
         "edge_y0": (1, 0.0), "edge_y1": (1, width)})
+    b = dict(mesh.boundaries)
+    b["edges"] = np.unique(np.concatenate([b[k] for k in ("edge_x0", "edge_x1", "edge_y0", "edge_y1")]))
+    b["wetted"] = b["top"]
+    return _set_boundaries(mesh, b)
 
 
 def _disc_quarter(radius: float, m: int, nr: int, z: np.ndarray, core: float = 0.5) -> list:

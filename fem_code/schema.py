@@ -26,7 +26,8 @@ _USES = {
 
 GEOMETRY = {
     "kind": Choice(choices=KINDS, doc="cylindrical_tank: upright tank (wall, base plate, roof); "
-                   "plate: flat plate or wall panel [0,L]x[0,W]x[0,t]; cantilever: box beam along x "
+                   "plate: flat plate or wall panel [0,L]x[0,W]x[0,t] (regions: edges = the four edge faces, "
+                   "wetted = top); cantilever: box beam along x "
                    "clamped at x = 0 (height along z given as thickness); mesh_file: a tetra/hexa mesh meshio reads"),
     "radius": Float(default=None, positive=True, unit="m", doc="tank: inner radius R of the wall"),
     "height": Float(default=None, positive=True, unit="m", doc="tank: wall height H above the base plate"),
@@ -193,7 +194,7 @@ def region_names(s: dict) -> list[str]:
     if kind == "cantilever":
         return box + ["root", "tip", "front", "back", "bottom", "top"]
     if kind == "plate":
-        return box + ["bottom", "top", "edge_x0", "edge_x1", "edge_y0", "edge_y1"]
+        return box + ["bottom", "top", "edge_x0", "edge_x1", "edge_y0", "edge_y1", "edges", "wetted"]
     if kind == "cylindrical_tank":
         return ["base", "wall_foot", "wall_inner", "wall_outer", "wall_top", "base_top", "roof_bottom",
                 "roof_top", "wetted", "symmetry_x", "symmetry_y"]

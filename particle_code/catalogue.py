@@ -9,6 +9,7 @@ import pkgutil
 
 from . import body_forces, prescribed_load  # noqa: F401
 from . import dem, sph
+from .walls import motion  # noqa: F401
 
 for _family in (sph, dem):
     for _info in pkgutil.iter_modules(_family.__path__):

@@ -34,11 +34,15 @@ class WallForce:
         self.hi = np.full(dim, np.inf) if spec["box_max"] is None else np.asarray(spec["box_max"], float)
 
     def sample(self, state, t) -> np.ndarray:
+        return self.sample_local(state, None)
+
+    def sample_local(self, state, split) -> np.ndarray:
+        """This rank's share when the fluid is split among ranks (``split``); the whole force without."""
         out = np.zeros(state.dim)
         if state.fluid is not None:
             from .sph.probes import fluid_wall_force
 
-            out += fluid_wall_force(state, self.lo, self.hi, self.wall)
+            out += fluid_wall_force(state, self.lo, self.hi, self.wall, split)
         contacts = getattr(state.grains, "dem", {}).get("walls") if state.grains is not None else None
         if contacts is not None and state.walls is not None:
             from .dem.wall_contact import wall_loads

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from scene.case import load_case
+from scene.cli import mpi_world
 from scene.effects import compose
 from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
 
-from .fields import ACCUMULATORS
+from .fields import ACCUMULATORS, ParticleSet
 from .probes import probe_classes
 
 
@@ -40,6 +41,7 @@ class ParticleState:
         self.grains = None
         self.walls = None
         self.interface = None  # InterfacePatches of a coupled run
+        self.decomposition = None  # decomposition.SlabDecomposition when the fluid is split among ranks
         self.gravity = np.zeros(self.dim)
 
     def particle_sets(self) -> list:
@@ -58,13 +60,19 @@ class ParticleState:
 
 
 class Simulation:
-    """One particle-program run of a checked case (a dict from ``scene.case.load_case``)."""
+    """One particle-program run of a checked case (a dict from ``scene.case.load_case``).
+
+    With ``comm`` of more than one rank the fluid is split among its ranks
+    (``decomposition.SlabDecomposition``); every rank then calls every method
+    (most are collective) and the outputs are written by rank 0.
+    """
 
     # Checking every array every step would cost as much as a cheap effect.
     FINITE_CHECK_INTERVAL = 20
 
-    def __init__(self, case: dict, interface=None):
+    def __init__(self, case: dict, interface=None, comm=None):
         self.case = case
+        self.comm = comm
         self.state = state = ParticleState(case)
         state.interface = interface
         if case.get("fluid") is not None:
@@ -87,7 +95,14 @@ class Simulation:
             pset = state.particle_set(kind)
             if pset is not None:
                 pset.allocate(fields)
+        if comm is not None and comm.size > 1 and state.fluid is not None:
+            from .decomposition import SlabDecomposition
+
+            state.decomposition = SlabDecomposition(comm, case)
+            state.fluid = state.decomposition.partition(state.fluid)
         self.step.setup(state)
+        if state.decomposition is not None:
+            state.decomposition.refresh(state.fluid)  # what set-up computed for the ghosts, from their owners
         classes = probe_classes()
         self.probes = [(spec["name"], classes[spec["kind"]](spec, case)) for spec in case["probes"]]
         self.dt_last = 0.0
@@ -96,11 +111,24 @@ class Simulation:
     def from_file(cls, path, overrides=()) -> "Simulation":
         return cls(load_case(path, list(overrides)))
 
+    @property
+    def leader(self) -> bool:
+        return self.comm is None or self.comm.rank == 0
+
     # -- time stepping -----------------------------------------------------
+    def stability_limit(self) -> float:
+        """The smallest raw time-step limit of the active effects over all ranks (s)."""
+        limit = self.step.max_time_step(self.state)
+        if self.state.decomposition is not None:
+            from mpi4py import MPI
+
+            limit = self.comm.allreduce(limit, op=MPI.MIN)
+        return limit
+
     def time_step(self) -> float:
         """Fixed ``time.dt``, or ``time.cfl`` times the smallest stability limit of the effects (s)."""
         fixed = self.case["time"]["dt"]
-        limit = self.step.max_time_step(self.state)
+        limit = self.stability_limit()
         if fixed is not None:
             if fixed > limit * 1.000001:
                 raise SimulationFailed(
@@ -114,7 +142,11 @@ class Simulation:
         """One step; returns the step size taken (s)."""
         state = self.state
         dt = self.time_step() if dt is None else dt
-        self.step.advance(state, state.t, dt)
+        split = state.decomposition
+        self.step.advance(state, state.t, dt, split.clear_ghost_rates if split is not None else None)
+        if split is not None and split.after_step(state):
+            # a new local set: lists that match it now, for what reads them before the next step (probes)
+            self.step.run_phases(state, state.t + dt, dt, ("neighbours",))
         state.t += dt
         state.steps += 1
         self.dt_last = dt
@@ -122,11 +154,31 @@ class Simulation:
             self.check_finite()
         return dt
 
+    def restore(self, t: float, steps: int, sets: dict) -> None:
+        """Continue from saved particle arrays ({kind: {field: array}}, whole sets as a checkpoint holds them)."""
+        state = self.state
+        state.t, state.steps = t, steps
+        for kind, arrays in sets.items():
+            pset = state.particle_set(kind)
+            if pset is state.fluid and state.decomposition is not None:
+                full = ParticleSet(kind, len(arrays["position"]), pset.dim)
+                for name, a in arrays.items():
+                    full.set(name, a, pset.units.get(name, ""))
+                state.fluid = state.decomposition.partition(full)
+                state.sph.ff = None  # a new local set: new neighbour lists
+                continue
+            for name, a in arrays.items():
+                pset.set(name, a)
+
     def check_finite(self) -> None:
         for pset in self.state.particle_sets():
             for name in ("position", "velocity"):
-                if name in pset and not np.all(np.isfinite(pset[name])):
-                    bad = int(np.count_nonzero(~np.isfinite(pset[name]).all(axis=-1)))
+                if name not in pset:
+                    continue
+                bad = int(np.count_nonzero(~np.isfinite(pset[name]).all(axis=-1)))
+                if self.state.decomposition is not None:  # every rank stops, not just the one that sees it
+                    bad = self.comm.allreduce(bad)
+                if bad:
                     raise SimulationFailed(
                         f"{bad} {pset.kind} particles have non-finite {name} at step {self.state.steps}, "
                         f"t = {self.state.t:.6g} s (unstable: reduce time.cfl or check the case)")
@@ -142,8 +194,31 @@ class Simulation:
         for name, probe in self.probes:
             series.declare(name, probe.unit, getattr(probe, "doc", ""))
 
+    def output_state(self):
+        """The state to sample and write: on several ranks the whole fluid gathered on rank 0
+        (collective; None on the other ranks)."""
+        split = self.state.decomposition
+        return self.state if split is None else split.gathered_state(self.state)
+
     def sample_probes(self) -> dict:
-        return {name: probe.sample(self.state, self.state.t) for name, probe in self.probes}
+        """Probe values (collective; {} off rank 0).
+
+        On several ranks, probes that are sums over the particles' neighbours
+        (``sample_local``) add up the ranks' shares; the others sample the fluid
+        gathered on rank 0.
+        """
+        split = self.state.decomposition
+        summed = {}
+        if split is not None:
+            from mpi4py import MPI
+
+            summed = {name: split.comm.reduce(probe.sample_local(self.state, split), op=MPI.SUM, root=0)
+                      for name, probe in self.probes if hasattr(probe, "sample_local")}
+        view = self.output_state()
+        if view is None:
+            return {}
+        return {name: summed[name] if name in summed else probe.sample(view, view.t)
+                for name, probe in self.probes}
 
     def run(self, out_dir: str | Path | None = None, progress: str = "none", timeseries: TimeSeries | None = None,
             on_step=None) -> dict:
@@ -156,9 +231,10 @@ class Simulation:
         last_snap = -1
         if out_dir is not None:
             out_dir = Path(out_dir)
-            out_dir.mkdir(parents=True, exist_ok=True)
-            snapshots = ParticleSnapshots(out_dir, state.dim)
-            snapshots.write(state.steps, state.t, state.particle_sets())
+            if self.leader:
+                out_dir.mkdir(parents=True, exist_ok=True)
+                snapshots = ParticleSnapshots(out_dir, state.dim)
+            self.write_snapshot(snapshots)
             last_snap = state.steps
         snap_dt = case["output"]["snapshot_interval"]
         probe_dt = case["output"]["probe_interval"]
@@ -169,7 +245,9 @@ class Simulation:
         try:
             while True:
                 if self.probes and (probe_dt is None or state.t >= next_probe * (1 - 1e-12)):
-                    series.sample(state.t, self.sample_probes())
+                    values = self.sample_probes()
+                    if self.leader:
+                        series.sample(state.t, values)
                     next_probe = state.t + (probe_dt or 0.0)
                 if self.finished():
                     break
@@ -179,21 +257,33 @@ class Simulation:
                 self.advance(dt)
                 if on_step is not None:
                     on_step(self)
-                if snapshots is not None and state.t >= next_snap * (1 - 1e-12):
-                    snapshots.write(state.steps, state.t, state.particle_sets())
+                if out_dir is not None and state.t >= next_snap * (1 - 1e-12):
+                    self.write_snapshot(snapshots)
                     last_snap = state.steps
                     next_snap += snap_dt
                 bar.update(state.t, state.steps)
             self.check_finite()
-            if snapshots is not None and last_snap != state.steps:
-                snapshots.write(state.steps, state.t, state.particle_sets())
+            if out_dir is not None and last_snap != state.steps:
+                self.write_snapshot(snapshots)
         finally:
             bar.close()
             self.wall_time = time.perf_counter() - start
-            if out_dir is not None:
+            if out_dir is not None and self.leader:
                 series.write(out_dir / ".timeseries.particle.h5")
         self.timeseries = series
         return self.summary("ok")
+
+    def write_snapshot(self, snapshots) -> None:
+        """Append the particle sets to ``snapshots`` (collective; rank 0 writes)."""
+        view = self.output_state()
+        if view is not None and snapshots is not None:
+            snapshots.write(view.steps, view.t, view.particle_sets())
+
+    def particle_counts(self) -> dict:
+        """Particles per set over all ranks (collective)."""
+        split = self.state.decomposition
+        return {p.kind: split.owned_count(p) if split is not None and p is self.state.fluid else p.count
+                for p in self.state.particle_sets()}
 
     def summary(self, status: str, error: str | None = None) -> dict:
         out = {
@@ -206,10 +296,16 @@ class Simulation:
             "t_end": self.state.t,
             "dt_last": self.dt_last,
             "wall_time_s": round(getattr(self, "wall_time", 0.0), 6),
-            "particles": {p.kind: p.count for p in self.state.particle_sets()},
-            "ranks": {"particle": 1},
+            # a failed run may have left the other ranks behind: no collective then
+            "particles": self.particle_counts() if error is None else {
+                p.kind: p.count for p in self.state.particle_sets()},
+            "ranks": {"particle": 1 if self.comm is None else self.comm.size},
             "version": VERSION,
         }
+        split = self.state.decomposition
+        if split is not None:
+            out["decomposition"] = {"kind": "slabs", "axis": "xyz"[split.axis], "cuts_m": split.cuts.tolist(),
+                                    "partitions": split.partitions}
         if self.state.walls is not None:
             out["particles"]["wall_cells"] = int(len(self.state.walls.cells))
         if error:
@@ -219,16 +315,22 @@ class Simulation:
 
 def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
     """Run a case as the particle program; write the summary fragment; return the exit code."""
+    comm = mpi_world()
+    leader = comm is None or comm.rank == 0
     sim = None
     try:
-        sim = Simulation(case)
-        summary = sim.run(out_dir, progress=progress)
+        sim = Simulation(case, comm=comm)
+        summary = sim.run(out_dir, progress=progress if leader else "none")
         code = 0
     except Exception as err:  # the run contract: a failed run still says why in its summary
         traceback.print_exc()
         summary = sim.summary("failed", f"{type(err).__name__}: {err}") if sim else {
             "program": "particle", "status": "failed", "error": f"{type(err).__name__}: {err}",
-            "ranks": {"particle": 1}}
+            "ranks": {"particle": 1 if comm is None else comm.size}}
+        if comm is not None:  # the other ranks may wait in a collective: end the job
+            write_fragment(out_dir, "particle", summary)
+            comm.Abort(1)
         code = 1
-    write_fragment(out_dir, "particle", summary)
+    if leader:
+        write_fragment(out_dir, "particle", summary)
     return code

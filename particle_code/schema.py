@@ -12,6 +12,7 @@ from scene.schema import CaseError, SectionList, Text
 from . import probes
 from .dem import schema as dem
 from .sph import schema as sph
+from .walls import motion as wall_motion
 from .walls import schema as walls
 
 PROBE_VARIANTS = {**sph.PROBES, **dem.PROBES, **probes.PROBES}
@@ -36,7 +37,7 @@ def loads_interface(case: dict) -> bool:
 
 
 def check_case(case: dict, file: str | None) -> None:
-    for family in (sph, dem, walls):
+    for family in (sph, dem, walls, wall_motion):
         family.check_case(case, file)
     names = [p["name"] for p in case["probes"]]
     walls_named = [w["name"] for w in case.get("walls") or []]

@@ -6,6 +6,7 @@ during the run (``summary.json`` says ``failed`` and why).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -36,6 +37,17 @@ def checked_case(path: str, overrides: list[str]) -> dict:
         sys.exit(2)
 
 
+def mpi_world():
+    """MPI.COMM_WORLD when this process is one of several ranks of an mpiexec job, else None
+    (so a one-rank run never initialises MPI)."""
+    size = os.environ.get("PMI_SIZE") or os.environ.get("OMPI_COMM_WORLD_SIZE") or "1"
+    if int(size) <= 1:
+        return None
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD
+
+
 def program_main(program: str, run_case, argv=None) -> int:
     args = program_arguments(f"python -m {program}_code").parse_args(argv)
     case = checked_case(args.case, args.overrides)
@@ -46,7 +58,8 @@ def program_main(program: str, run_case, argv=None) -> int:
         print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
         return 2
     code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
-    if case.get("coupling") is None:
+    world = mpi_world()
+    if case.get("coupling") is None and (world is None or world.rank == 0):
         # run alone (not through scripts/run): the program's results are the run's
         from .records import merge_summaries, merge_timeseries
 

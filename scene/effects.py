@@ -159,10 +159,17 @@ class Step:
             for e in self.by_phase.get(phase, ()):
                 self.run_effect(e, state, t, dt)
 
-    def advance(self, state, t: float, dt: float) -> None:
-        """One time step from t to t + dt: rates at t, integration, then after_step."""
+    def advance(self, state, t: float, dt: float, before_integrate=None) -> None:
+        """One time step from t to t + dt: rates at t, integration, then after_step.
+
+        ``before_integrate(state)``, if given, runs between the rates and the
+        integration (the domain decomposition clears its ghosts' rates there).
+        """
         state.zero_accumulators()
-        self.run_phases(state, t, dt, RATE_PHASES + ("integrate",))
+        self.run_phases(state, t, dt, RATE_PHASES)
+        if before_integrate is not None:
+            before_integrate(state)
+        self.run_phases(state, t, dt, ("integrate",))
         self.run_phases(state, t + dt, dt, ("after_step",))
 
     def max_time_step(self, state) -> float:

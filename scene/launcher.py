@@ -76,9 +76,12 @@ def main(argv=None) -> int:
         if value < 1:
             print(f"error: {flag} must be >= 1, got {value}", file=sys.stderr)
             return 2
-    if args.particle_ranks > 1 and (case.get("coupling") is None or case.get("fluid") or case.get("granular")):
-        print("error: --particle-ranks > 1: particles run on one rank (numba threads) until the domain "
-              "decomposition exists; several ranks share only a prescribed interface load", file=sys.stderr)
+    if args.particle_ranks > 1 and case.get("granular") is not None:
+        print("error: --particle-ranks > 1: DEM grains run on one rank (numba threads); only the fluid is "
+              "split among ranks", file=sys.stderr)
+        return 2
+    if args.particle_ranks > 1 and case.get("fluid") is None and case.get("coupling") is None:
+        print("error: --particle-ranks > 1: this case has no fluid to split among ranks", file=sys.stderr)
         return 2
     if args.restart and case.get("coupling") is None:
         print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
@@ -98,6 +101,8 @@ def main(argv=None) -> int:
     print(" ".join(line), file=sys.stderr, flush=True)
     env = dict(os.environ)
     env.setdefault("NUMBA_THREADING_LAYER", "omp")
+    if args.particle_ranks > 1:  # ranks x threads within the cores
+        env.setdefault("NUMBA_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // args.particle_ranks)))
     try:
         code = subprocess.run(line, env=env, timeout=args.timeout).returncode
     except subprocess.TimeoutExpired:

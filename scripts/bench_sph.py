@@ -5,6 +5,8 @@
 Prints per run: particles (fluid + wall), neighbours per particle, time per step,
 particle-steps/s, pair interactions/s, peak memory per particle and the split
 between neighbour search, density, pressure, forces, walls and integration.
+Every size runs on all of numba's threads (NUMBA_NUM_THREADS), also below the
+one-thread threshold of small production runs (``particle_code.sph.pairs.SERIAL_BELOW``).
 The first steps (compilation) are excluded from the timings.  The run starts at
 rest, so the Verlet pair lists are rebuilt in few of the timed steps ("builds");
 "ms/build" is the cost of one rebuild (neighbour search), which a developed flow
@@ -62,12 +64,16 @@ max = [3.22, 1.0, 1.0]
 def run(n_target: float, kernel: str, steps: int, warm: int = 3, skin: float | None = None) -> dict:
     import tempfile
 
+    import numba
+
     from particle_code.program import Simulation
 
     text, dp = case_text(n_target, kernel)
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
         fh.write(text)
     sim = Simulation.from_file(fh.name, [] if skin is None else [f"effects.fluid_neighbours.skin={skin}"])
+    # all threads at every size (a run below pairs.SERIAL_BELOW would use one), so the sizes compare
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     for _ in range(warm):
         sim.advance()
     base = dict(sim.step.wall_time)

@@ -129,14 +129,17 @@ def _wall_particle_forces(code, fscale, inv_h, xb, pb, rhob, mb, xf, pf, rhof, m
                 out[2] += s * dz
 
 
-def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None) -> np.ndarray:
+def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, split=None) -> np.ndarray:
     """Force (N, (dim,)) of the fluid on the walls inside the box [lo, hi]:
 
     - wall particles (``particle_walls``; not a [[walls]] region): the reaction of
       the pressure term on them;
     - triangle walls (``region`` of [[walls]], default all): the sum of the vertex
       reactions ``state.wall_loads.force`` that the wall effects scatter.
-    The particle program's ``wall_force`` probe adds the grains' share.
+    The particle program's ``wall_force`` probe adds the grains' share.  With the
+    fluid split among ranks (``split``, a ``SlabDecomposition``) it is this rank's
+    share: the wall particles in its slab, and the (already summed) vertex
+    reactions on rank 0 only.
     """
     fl = fluid_constants(state.case)
     out = np.zeros(3)
@@ -146,12 +149,14 @@ def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None) 
         f = state.fluid
         xb = b["position"]
         inside = np.all((xb >= lo) & (xb <= hi), axis=1)
+        if split is not None:
+            inside &= split.owner(xb) == split.rank
         code, _, fs, ih = kernel_args(fl)
         _wall_particle_forces(code, fs, ih, xb, b["pressure"], b["density"], b["mass"],
                               f["position"], f["pressure"], f["density"], f["mass"], ctx.bf.start,
                               ctx.bf.pairs, ctx.period, inside, out)
     loads = getattr(state, "wall_loads", None)
-    if loads is not None and state.walls is not None:
+    if loads is not None and state.walls is not None and (split is None or split.rank == 0):
         walls = state.walls
         keep = np.all((walls.vertices >= lo) & (walls.vertices <= hi), axis=1)
         if region is not None:

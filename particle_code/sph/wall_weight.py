@@ -544,6 +544,8 @@ class WallWeight(Effect):
 
 def _scatter(state, wc, mass_force):
     mesh = state.walls
+    if state.decomposition is not None:  # a ghost's reaction belongs to the rank that owns it
+        mass_force = state.decomposition.owned_only(state.fluid, mass_force)
     scatter_reaction(mass_force, wc.count, wc.cell, wc.bary, mesh.cells, wall_loads(state).force)
 
 

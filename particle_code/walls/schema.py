@@ -8,18 +8,16 @@ Each entry is one wall region (its ``name`` names the region in force probes):
     radius = 0.5                # m
     height = 1.0                # m
     spacing = 0.02              # m, target edge length of the generated triangles
-    motion = "translate_sine"   # or "fixed" (default)
-    amplitude = [0.01, 0.0, 0.0]  # m
-    period = 1.2                # s
 
 Generated shapes need ``spacing``; a ``file`` carries its own triangles and the
 ``fem_interface`` (the wet surface of the structure, received from the FEM
 program at run time) has no geometry here at all.  ``domain = "outside"`` turns
 a closed shape into an obstacle (normals outward, particles around it).
+Walls are fixed unless something moves them: the FEM program (``fem_interface``)
+or the ``wall_motion`` effect (``walls/motion.py``: translation, squeeze).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -40,11 +38,6 @@ WALL_FIELDS = {
     "spacing": Float(default=None, positive=True, unit="m",
                      doc="target edge length of the generated cells; required for generated shapes, "
                          "not used by file and fem_interface"),
-    "motion": Choice(default="fixed", choices=("fixed", "translate_sine"),
-                     doc="fixed, or a prescribed rigid translation x0 + amplitude sin(2 pi t / period)"),
-    "amplitude": Vector(default=None, length="dim", unit="m",
-                        doc="translation amplitude (motion = translate_sine)"),
-    "period": Float(default=None, positive=True, unit="s", doc="translation period (motion = translate_sine)"),
 }
 
 WALL_VARIANTS = {
@@ -52,6 +45,9 @@ WALL_VARIANTS = {
         "lo": Vector(length=3, unit="m", doc="lower corner"),
         "hi": Vector(length=3, unit="m", doc="upper corner"),
         "open_top": Bool(default=False, doc="leave out the top face (z = hi)"),
+        "open_face": Choice(default="none", choices=("none",) + shapes.BOX_FACES,
+                            doc="leave out one more face: x0 is x = lo, x1 is x = hi, ... (e.g. the face an "
+                                "elastic fem_interface panel closes, so that the rigid box does not double it)"),
         "domain": _DOMAIN,
     },
     "rectangle": {
@@ -136,15 +132,6 @@ def check_case(case: dict, file) -> None:
         elif w["spacing"] is not None:
             what = "the file's triangles" if shape == "file" else "the FEM mesh"
             raise CaseError(file, f"{key}.spacing", f'not used with shape "{shape}" ({what} define the cells); remove it')
-        if w["motion"] == "translate_sine":
-            for k in ("amplitude", "period"):
-                if w[k] is None:
-                    raise CaseError(file, f"{key}.{k}", 'missing; required with motion = "translate_sine"')
-        else:
-            for k in ("amplitude", "period"):
-                if w[k] is not None:
-                    raise CaseError(file, f"{key}.{k}", f'only used with motion = "translate_sine"; '
-                                                        f'motion is "{w["motion"]}"')
         if shape == "fem_interface":
             n_fem += 1
             if n_fem > 1:
@@ -152,9 +139,6 @@ def check_case(case: dict, file) -> None:
             if case.get("structure") is None:
                 raise CaseError(file, f"{key}.shape", '"fem_interface" needs a [structure] section '
                                                       "(the FEM program sends this wall)")
-            if w["motion"] != "fixed":
-                raise CaseError(file, f"{key}.motion", "the fem_interface wall is moved by the FEM program; "
-                                                       'motion must be "fixed"')
         if shape == "file":
             try:
                 shapes.from_file(w["path"], flip_normals=w["flip_normals"], scale=w["scale"])
@@ -167,7 +151,8 @@ def _entry_mesh(w: dict) -> WallMesh | None:
     inward = w.get("domain", "inside") == "inside"
     sp = w["spacing"]
     if shape == "box":
-        return shapes.box(w["lo"], w["hi"], sp, open_top=w["open_top"], inward=inward, region=name)
+        return shapes.box(w["lo"], w["hi"], sp, open_top=w["open_top"], inward=inward, region=name,
+                          open_faces=() if w["open_face"] == "none" else (w["open_face"],))
     if shape == "rectangle":
         return shapes.rectangle(w["lo"], w["hi"], sp, open_top=w["open_top"], inward=inward, region=name)
     if shape == "cylinder":
@@ -205,27 +190,3 @@ def build_walls(case: dict, fem_surface=None) -> WallMesh:
     # region index = entry index, also for entries without cells (stable for probes)
     remap = np.array([names.index(n) for n in merged.region_names], dtype=np.int32)
     return WallMesh(merged.vertices, merged.cells, merged.vertex_velocity, remap[merged.cell_region], names)
-
-
-def prescribed_motion(case: dict, mesh: WallMesh, reference_vertices: np.ndarray, t: float):
-    """Vertices (V, dim) m and velocities (V, dim) m/s of the walls at time ``t`` (s).
-
-    translate_sine: x = x0 + A sin(2 pi t / T), v = A (2 pi / T) cos(2 pi t / T)
-    for every vertex of the region; other regions keep their current vertices
-    and velocities (the fem_interface is moved with the FEM data instead).
-    Apply with ``mesh.move_to(*prescribed_motion(case, mesh, x0, t))``.
-    """
-    # regions without prescribed motion keep their current state (fixed walls sit at
-    # x0 anyway; the fem_interface is wherever the FEM program last put it)
-    x = mesh.vertices.copy()
-    v = mesh.vertex_velocity.copy()
-    x0 = np.asarray(reference_vertices, dtype=np.float64)
-    for w in case.get("walls") or []:
-        if w["motion"] != "translate_sine":
-            continue
-        idx = mesh.region_vertices(w["name"])
-        omega = 2.0 * math.pi / w["period"]
-        amp = np.asarray(w["amplitude"], dtype=np.float64)
-        x[idx] = x0[idx] + amp * math.sin(omega * t)
-        v[idx] = amp * omega * math.cos(omega * t)
-    return x, v

@@ -111,12 +111,22 @@ def plane_patch(origin, u, v, spacing: float, region: str = "wall") -> WallMesh:
     return _finish(parts, lambda x, c: np.broadcast_to(n, x.shape), region)
 
 
+BOX_FACES = ("x0", "x1", "y0", "y1", "z0", "z1")  # face axis and side (0: lo, 1: hi)
+
+
 def box(lo, hi, spacing: float, open_top: bool = False, inward: bool = True,
-        region: str = "wall") -> WallMesh:
+        region: str = "wall", open_faces=()) -> WallMesh:
     """Axis-aligned box [lo, hi] (m) of triangles, normals inward (or outward for an obstacle).
 
-    ``open_top`` leaves out the face z = hi[2] (a tank without roof).
+    ``open_top`` leaves out the face z = hi[2] (a tank without roof);
+    ``open_faces`` leaves out further faces by name (``BOX_FACES``: "x0" is
+    x = lo[0], "z1" is z = hi[2], ...), e.g. the face that another wall (an
+    elastic FEM panel) closes, so that the two do not double it.
     """
+    unknown = [f for f in open_faces if f not in BOX_FACES]
+    if unknown:
+        raise ValueError(f"box: unknown face(s) {unknown}; faces are {', '.join(BOX_FACES)}")
+    skip = set(open_faces) | ({"z1"} if open_top else set())
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     if lo.shape != (3,) or hi.shape != (3,) or np.any(hi <= lo):
         raise ValueError(f"box: need 3-vectors with lo < hi; got lo={lo.tolist()}, hi={hi.tolist()}")
@@ -128,7 +138,7 @@ def box(lo, hi, spacing: float, open_top: bool = False, inward: bool = True,
         v = np.zeros(3)
         u[a1], v[a2] = size[a1], size[a2]
         for side, value in ((-1, lo[axis]), (1, hi[axis])):
-            if open_top and axis == 2 and side == 1:
+            if f"{'xyz'[axis]}{(side + 1) // 2}" in skip:
                 continue
             o = lo.copy()
             o[axis] = value

@@ -5,7 +5,8 @@ References (VALIDATION.md, coupled table):
   hydrostatic pressure rho0 g (d - z), at the same mesh (time mean over the last
   part of the run, where the start-up transient has died out);
 - total vertical reaction of the tank = water weight within 1 %, horizontal ~ 0;
-- fluid at rest (residual speed bound stated below), no particle outside the tank.
+- fluid at rest (residual speed bound stated below), no particle outside the tank;
+- the same histories, to round-off, with the fluid on one and on two particle ranks.
 """
 from __future__ import annotations
 
@@ -23,12 +24,23 @@ G = 9.81
 SETTLED = 0.5  # the last half of the run is averaged
 
 
+RANKS = (1, 2)  # particle ranks (the fluid split in slabs, particle_code/decomposition.py) + 1 FEM rank
+
+
 @pytest.fixture(scope="module")
-def fsi_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fsi")
-    proc = run_case(CASE, out, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return out
+def fsi_runs(tmp_path_factory):
+    runs = {}
+    for p in RANKS:
+        out = tmp_path_factory.mktemp(f"fsi_{p}")
+        proc = run_case(CASE, out, "--particle-ranks", str(p), timeout=900)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        runs[p] = out
+    return runs
+
+
+@pytest.fixture(params=RANKS, ids=[f"{p}+1 ranks" for p in RANKS])
+def fsi_run(request, fsi_runs):
+    return fsi_runs[request.param]
 
 
 def _late(series, time):
@@ -88,3 +100,15 @@ def test_cost_split_reported(fsi_run):
     # staggered: the particle side waits during the structure solve, inside its exchange time
     assert fem["solve_wall_time_s"] <= exchange * 1.05
     assert fluid + exchange <= particle["wall_time_s"] * 1.05
+
+
+def test_same_result_on_one_and_two_particle_ranks(fsi_runs):
+    """The split changes only the order of the sums: histories equal to round-off (1e-9 of their range)."""
+    series = ("interface_force", "max_speed", "structure/reaction", "structure/wall_mid_displacement")
+    with h5py.File(fsi_runs[1] / "timeseries.h5") as one, h5py.File(fsi_runs[2] / "timeseries.h5") as two:
+        for name in series:
+            a, b = one[name][()], two[name][()]
+            assert a.shape == b.shape
+            scale = np.abs(a).max()
+            print(f"{name}: max |1 rank - 2 ranks| = {np.abs(a - b).max():.3g} of {scale:.3g}")
+            assert np.abs(a - b).max() <= 1e-9 * scale, name

@@ -25,3 +25,12 @@ def sloshing_period(L, depth, g=9.81, mode=1):
     """Linear sloshing period (s) of a rectangular tank: omega^2 = g k tanh(k h), k = n pi / L."""
     k = mode * np.pi / L
     return 2 * np.pi / np.sqrt(g * k * np.tanh(k * depth))
+
+
+def cylinder_sloshing_period(radius, depth, g=9.81, xi=1.8412):
+    """Linear first-mode sloshing period (s) of an upright circular cylindrical tank,
+    omega^2 = (g xi / R) tanh(xi h / R), xi = 1.8412 the first zero of J1' (the first
+    antisymmetric mode, m = 1); Abramson 1966, NASA SP-106, ch. 2; Ibrahim 2005, Liquid
+    Sloshing Dynamics, ch. 2."""
+    k = xi / radius
+    return 2 * np.pi / np.sqrt(g * k * np.tanh(k * depth))

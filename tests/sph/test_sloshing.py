@@ -1,32 +1,74 @@
-"""Free sloshing in a rectangular tank: first-mode period within 2 % of linear theory
-(VALIDATION.md). Particle walls; one cycle of base acceleration, then free motion;
-period from the zero crossings of the water height next to the left wall (the gauge
-interpolates the level between its dp/4 steps). Wendland C2, h = 1.5 dp, L/dp = 40."""
+"""Free sloshing: first-mode period within 2 % of linear theory (VALIDATION.md), in a 2D
+rectangular tank (particle walls) and in a 3D upright cylinder of triangle patches
+(wall-weight walls).  Each: one cycle (rectangle) or half a cycle (cylinder) of base
+acceleration at the first-mode period, then free motion; period from the zero crossings
+of water heights next to the wall (the gauge interpolates the level between its dp/4
+steps).  Wendland C2, h = 1.5 dp."""
+
+import time
 
 import numpy as np
 
-from tests.sph import analytic
-from tests.sph import harness
+from tests.sph import analytic, harness
+from tests.sph import wall_cases as wcs
 
 
-def test_first_mode_period():
-    sim = harness.simulation(harness.CASES / "sph_sloshing_rect.toml")
-    ts, eta = [], []
-    gauge = dict(sim.probes)["eta_left"]
+def zero_crossing_period(t, s):
+    """(period (s), crossing count) of an oscillating signal s(t), its mean removed: the
+    mean spacing of the upward zero crossings and that of the downward ones, averaged (an
+    error in the mean shifts the two kinds of crossing in opposite directions, so it
+    cancels); each crossing time interpolated linearly between the samples."""
+    e = s - s.mean()
+    periods, count = [], 0
+    for q in (e, -e):
+        up = np.nonzero((q[:-1] < 0) & (q[1:] >= 0))[0]
+        cross = t[up] - q[up] * (t[up + 1] - t[up]) / (q[up + 1] - q[up])
+        periods.append(np.mean(np.diff(cross)) if len(cross) > 1 else np.nan)
+        count += len(cross)
+    return float(np.mean(periods)), count
+
+
+def _record(sim, names, every=0.005):
+    """Run ``sim`` to its end, sampling the probes ``names``; (times, {name: samples})."""
+    probes = dict(sim.probes)
+    ts, out = [], {n: [] for n in names}
 
     def sample(s):
         ts.append(s.state.t)
-        eta.append(gauge.sample(s.state, s.state.t))
+        for n in names:
+            out[n].append(probes[n].sample(s.state, s.state.t))
 
-    harness.run_until(sim, sim.case["time"]["end"], every=0.005, callback=sample)
-    ts, eta = np.array(ts), np.array(eta)
+    harness.run_until(sim, sim.case["time"]["end"], every=every, callback=sample)
+    return np.array(ts), {n: np.array(v) for n, v in out.items()}
+
+
+def test_first_mode_period():
+    # rectangle L = 0.2 m, depth 0.1 m, L/dp = 40, particle walls
+    sim = harness.simulation(harness.CASES / "sph_sloshing_rect.toml")
+    ts, eta = _record(sim, ["eta_left"])
     free = ts > 0.8                       # after the excitation cycle
-    t, e = ts[free], eta[free] - eta[free].mean()
-    up = np.nonzero((e[:-1] < 0) & (e[1:] >= 0))[0]
-    cross = t[up] - e[up] * (t[up + 1] - t[up]) / (e[up + 1] - e[up])
-    period = np.mean(np.diff(cross))
+    period, crossings = zero_crossing_period(ts[free], eta["eta_left"][free])
     ref = analytic.sloshing_period(0.2, 0.1)
     print(f"sloshing: T = {period:.4f} s vs {ref:.4f} s ({(period / ref - 1) * 100:+.2f} %), "
-          f"{len(cross)} crossings, {sim.state.fluid.count} particles")
-    assert len(cross) >= 3
+          f"{crossings} crossings, {sim.state.fluid.count} particles")
+    assert crossings >= 6
+    assert abs(period / ref - 1) < 0.02
+
+
+def test_cylinder_first_mode_period():
+    # upright cylinder R = 0.1 m, depth 0.1 m, R/dp = 10, triangle-patch wall-weight walls;
+    # the signal is the difference of two gauges on opposite ends of the excited diameter
+    # (the m = 1 mode moves them in opposition; any axisymmetric motion, such as the start-up
+    # motion of the fill, cancels).  The case file lists the measured resolution study.
+    start = time.perf_counter()
+    sim = wcs.simulation(harness.CASES / "sph_sloshing_cylinder.toml")
+    ts, eta = _record(sim, ["eta_east", "eta_west"])
+    free = ts > 0.3                       # the excitation (half a cycle at T1) ends at 0.24 s
+    signal = eta["eta_east"][free] - eta["eta_west"][free]
+    period, crossings = zero_crossing_period(ts[free], signal)
+    ref = analytic.cylinder_sloshing_period(0.1, 0.1)
+    print(f"cylinder sloshing: T = {period:.4f} s vs {ref:.4f} s ({(period / ref - 1) * 100:+.2f} %), "
+          f"{crossings} crossings, largest amplitude at the gauges {np.ptp(signal) / 4 * 1e3:.1f} mm, "
+          f"{sim.state.fluid.count} particles, {sim.state.steps} steps, {time.perf_counter() - start:.0f} s")
+    assert crossings >= 4
     assert abs(period / ref - 1) < 0.02

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from particle_code.walls import shapes
-from particle_code.walls.schema import SECTIONS, build_walls, check_case, prescribed_motion
+from particle_code.walls.schema import SECTIONS, build_walls, check_case
 from scene.schema import CaseError, _Context, validate_table
 
 
@@ -40,7 +40,7 @@ def test_build_walls_merges_regions_in_entry_order(tmp_path):
     ball = m.region_cells("ball")
     cen = m.vertices[m.cells[ball]].mean(1)
     assert np.all(np.einsum("ij,ij->i", m.cell_normal[ball], cen - [0, 0, 0.5]) > 0)   # outward
-    assert case["walls"][0]["motion"] == "fixed" and case["walls"][0]["base"] is True
+    assert case["walls"][0]["base"] is True
 
 
 def test_fem_interface_region_and_motion():
@@ -52,27 +52,11 @@ def test_fem_interface_region_and_motion():
     assert len(m.region_cells("shell")) == 1 and np.all(m.cell_region[m.region_cells("shell")] == 1)
 
 
-def test_translate_sine_motion():
-    moving = dict(TANK, motion="translate_sine", amplitude=[0.01, 0.0, 0.0], period=2.0)
-    case = _case([moving, {"name": "lid", "shape": "box", "lo": [-1, -1, 1.2], "hi": [1, 1, 1.3],
-                           "spacing": 0.1}])
-    m = build_walls(case)
-    x0 = m.vertices.copy()
-    x, v = prescribed_motion(case, m, x0, 0.5)                 # quarter period: full amplitude, at rest
-    tank = m.region_vertices("tank")
-    lid = m.region_vertices("lid")
-    assert np.allclose(x[tank] - x0[tank], [0.01, 0, 0]) and np.allclose(v[tank], 0, atol=1e-15)
-    assert np.allclose(x[lid], x0[lid]) and np.all(v[lid] == 0)
-    x, v = prescribed_motion(case, m, x0, 0.0)
-    assert np.allclose(v[tank], [0.01 * np.pi, 0, 0])
-    m.move_to(x, v)
-
-
 def test_2d_case():
     case = _case([{"name": "tank", "shape": "rectangle", "lo": [0, 0], "hi": [1, 0.5], "spacing": 0.05,
                    "open_top": True},
                   {"name": "drop", "shape": "circle", "center": [0.5, 0.3], "radius": 0.05, "spacing": 0.01,
-                   "domain": "outside", "motion": "translate_sine", "amplitude": [0, 0.01], "period": 1.0}],
+                   "domain": "outside"}],
                  dimension=2)
     m = build_walls(case)
     assert m.dim == 2 and m.region_names == ["tank", "drop"]
@@ -88,8 +72,7 @@ def test_errors_name_the_key(tmp_path):
         ([{"name": "b", "shape": "box", "lo": [0, 0, 0], "hi": [1, 0, 1], "spacing": 0.1}], {},
          "walls[0].hi", "exceed"),
         ([TANK], {"dimension": 2}, "walls[0].shape", "3D shape"),
-        ([dict(TANK, motion="translate_sine", period=1.0)], {}, "walls[0].amplitude", "missing"),
-        ([dict(TANK, period=1.0)], {}, "walls[0].period", "only used with"),
+        ([dict(TANK, motion="translate_sine")], {}, "walls[0].motion", "unknown key"),
         ([{"name": "s", "shape": "fem_interface"}], {}, "walls[0].shape", "[structure]"),
         ([{"name": "s", "shape": "fem_interface", "spacing": 0.1}], {"structure": {}}, "walls[0].spacing",
          "not used"),
@@ -98,8 +81,6 @@ def test_errors_name_the_key(tmp_path):
         ([dict(TANK, colour="red")], {}, "walls[0].colour", "unknown key"),
         ([{"name": "f", "shape": "file", "path": "missing.stl"}], {}, "walls[0].path", "not found"),
         ([{"name": "f", "shape": "file", "path": "quad.vtu"}], {}, "walls[0].path", "only triangle"),
-        ([dict(TANK, motion="translate_sine", amplitude=[0.1, 0.0], period=1.0)], {}, "walls[0].amplitude",
-         "dimension"),
     ]
     import meshio
     meshio.write(tmp_path / "quad.vtu", meshio.Mesh(np.eye(4, 3), [("quad", np.array([[0, 1, 2, 3]]))]))

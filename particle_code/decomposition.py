@@ -1,0 +1,228 @@
+"""The fluid split among several MPI ranks: slabs along one axis, with ghost layers.
+
+Rank r owns the fluid particles whose coordinate along the slab axis lies in
+[cut_{r-1}, cut_r) at the last partition (cuts at the quantiles of the initial
+positions, so every rank starts with the same number).  It also holds, as
+*ghosts*, copies of the other ranks' particles within a width W of its slab.
+Every effect runs unchanged on the local set (owned + ghosts); only the owned
+particles' rates are right, and only they count:
+
+- after every step each owner sends its ghosts' new state to the ranks that hold
+  them (``refresh``), so the next step's rates of owned particles see exact
+  neighbour data;
+- when any particle has moved more than half the Verlet skin since the last
+  partition, particles change owner by position and the ghost layers are chosen
+  anew (``repartition``); the neighbour lists are then rebuilt;
+- ghosts' rates are zeroed before the integration (so they do not enter the
+  acceleration time-step limit), ghosts' wall reactions are not scattered
+  (``owned_only``), and the wall loads are summed over the ranks after the step;
+- output (probes, snapshots, checkpoints) works on the owned particles gathered
+  on the leader, in particle-id order (``gathered_state``).
+
+Why W is what it is: a neighbour j of an owned particle i was, at the last
+partition, within support + skin (the pair-list cutoff) of i.  The pressure of
+j uses j's density rate of this step (Tait on rho + dt drho), which needs j's
+own neighbours: one more support.  Fixed wall particles extrapolate their
+pressure from the fluid around them: one more again.  So
+W = cutoff + support (+ support with particle walls), and the owned rates are
+those of the one-rank run up to the order of summation (round-off).
+
+The slab cut is fixed for the run (no load balancing yet); particles are never
+sent further than to the rank of their new slab.  DEM grains are not split
+(one rank).
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from .fields import ACCUMULATORS, ParticleSet
+from .neighbours import max_displacement
+
+# Fields the decomposition adds to the fluid set (permuted with it by the neighbour sort).
+PARTICLE_ID = "particle_id"        # global index of the particle, fixed for the run
+GHOST = "ghost"                    # 1 for a copy of another rank's particle
+PARTITION_POSITION = "partition_position"  # m, position at the last partition
+OWN_FIELDS = (PARTICLE_ID, GHOST, PARTITION_POSITION)
+
+
+class DecompositionError(ValueError):
+    """The case cannot be split among ranks (the message says why)."""
+
+
+class SlabDecomposition:
+    def __init__(self, comm, case: dict):
+        from .sph.constants import fluid_constants
+
+        if case.get("granular") is not None:
+            raise DecompositionError("granular particles run on one rank; run with --particle-ranks 1")
+        self.comm = comm
+        self.rank, self.size = comm.rank, comm.size
+        fl = fluid_constants(case)
+        self.period = np.ascontiguousarray(fl.period)
+        skin = case["effects"].get("fluid_neighbours", {}).get("skin", 0.1)
+        self.skin = fl.support * skin
+        layers = 2 if "particle_walls" in case["effects"] else 1
+        self.width = fl.support * (1.0 + skin) + layers * fl.support
+        self.axis = None
+        self.cuts = None
+        self.partitions = 0
+        self._ids_key = None
+        self.send_ids: list[np.ndarray] = []
+        self.recv_ids: list[np.ndarray] = []
+
+    # -- set-up ------------------------------------------------------------
+    def partition(self, fluid: ParticleSet) -> ParticleSet:
+        """Split a full fluid set (the same on every rank) into this rank's local set."""
+        x = fluid["position"]
+        free = [k for k in range(fluid.dim) if self.period[k] == 0.0]
+        if not free:
+            raise DecompositionError("every axis is periodic; the slab decomposition needs one that is not")
+        extent = x.max(axis=0) - x.min(axis=0)
+        self.axis = max(free, key=lambda k: extent[k])
+        self.cuts = np.quantile(x[:, self.axis], np.arange(1, self.size) / self.size)
+        if np.any(np.diff(self.cuts) <= 0.0):
+            raise DecompositionError(f"{fluid.count} fluid particles are too few for {self.size} slabs")
+        fluid.add(PARTICLE_ID, 1, dtype=np.int64)[:] = np.arange(fluid.count)
+        fluid.add(GHOST, 1, dtype=np.int8)
+        fluid.add(PARTITION_POSITION, "dim")
+        return self._with_ghosts(fluid, [_rows(fluid, self.owner(x) == self.rank)])
+
+    def owner(self, x: np.ndarray) -> np.ndarray:
+        return np.searchsorted(self.cuts, x[:, self.axis], side="right")
+
+    def _slab(self, rank: int) -> tuple[float, float]:
+        lo = self.cuts[rank - 1] if rank > 0 else -np.inf
+        hi = self.cuts[rank] if rank < self.size - 1 else np.inf
+        return lo, hi
+
+    def _near(self, x: np.ndarray, rank: int) -> np.ndarray:
+        lo, hi = self._slab(rank)
+        c = x[:, self.axis]
+        return (c >= lo - self.width) & (c < hi + self.width)
+
+    def _assemble(self, like: ParticleSet, owned: list[dict], ghosts: list[dict]) -> ParticleSet:
+        parts = owned + ghosts
+        names = list(like.arrays)
+        count = sum(len(p[PARTICLE_ID]) for p in parts)
+        out = ParticleSet(like.kind, count, like.dim)
+        for name in names:
+            a = np.concatenate([p[name] for p in parts]) if parts else like[name][:0]
+            out.set(name, a, like.units.get(name, ""))
+        n_owned = sum(len(p[PARTICLE_ID]) for p in owned)
+        out[GHOST][:n_owned] = 0
+        out[GHOST][n_owned:] = 1
+        out[PARTITION_POSITION][...] = out["position"]
+        return out
+
+    # -- every step ---------------------------------------------------------
+    def clear_ghost_rates(self, state) -> None:
+        """Ghosts' rates miss neighbours at the layer's outer edge; they must not set the time step."""
+        f = state.fluid
+        ghost = f[GHOST] == 1
+        for name in ACCUMULATORS:
+            if name in f:
+                f[name][ghost] = 0.0
+
+    def owned_only(self, fluid: ParticleSet, per_particle: np.ndarray) -> np.ndarray:
+        """``per_particle`` with the ghosts' rows zeroed (a copy)."""
+        out = per_particle.copy()
+        out[fluid[GHOST] == 1] = 0.0
+        return out
+
+    def after_step(self, state) -> bool:
+        """Sum the wall loads over the ranks; refresh the ghosts or repartition. True after a repartition."""
+        from mpi4py import MPI
+
+        loads = getattr(state, "wall_loads", None)
+        if loads is not None and loads.step == state.steps:  # this step's loads (called before steps += 1)
+            self.comm.Allreduce(MPI.IN_PLACE, loads.force, op=MPI.SUM)
+        f = state.fluid
+        moved = max_displacement(f["position"], f[PARTITION_POSITION], self.period) if f.count else 0.0
+        if 2.0 * self.comm.allreduce(moved, op=MPI.MAX) > self.skin:
+            state.fluid = self.repartition(f)
+            ctx = getattr(state, "sph", None)
+            if ctx is not None:
+                ctx.ff = None  # a new local set: the neighbour lists are rebuilt next step
+            return True
+        self.refresh(f)
+        return False
+
+    def _index_of(self, fluid: ParticleSet):
+        """Local row of each particle id present (recomputed after the neighbour sort permutes the set)."""
+        ids = fluid[PARTICLE_ID]
+        if self._ids_key is not ids:
+            order = np.argsort(ids)
+            self._sorted = (ids[order], order)
+            self._ids_key = ids
+        keys, order = self._sorted
+        return lambda wanted: order[np.searchsorted(keys, wanted)]
+
+    def refresh(self, fluid: ParticleSet) -> None:
+        """Copy the owners' state of every ghost into it."""
+        index = self._index_of(fluid)
+        names = [n for n in fluid.arrays if n not in ACCUMULATORS and n not in OWN_FIELDS]
+        outgoing = [{n: fluid[n][index(ids)] for n in names} if len(ids) else None for ids in self.send_ids]
+        incoming = self.comm.alltoall(outgoing)
+        for s, data in enumerate(incoming):
+            if data is None:
+                continue
+            rows = index(self.recv_ids[s])
+            for n in names:
+                fluid[n][rows] = data[n]
+
+    def repartition(self, fluid: ParticleSet) -> ParticleSet:
+        """Owned particles change owner by position, then new ghost layers; returns the new local set."""
+        owned = fluid[GHOST] == 0
+        owner = self.owner(fluid["position"])
+        outgoing = [None if s == self.rank else _rows(fluid, owned & (owner == s)) for s in range(self.size)]
+        arrived = [d for d in self.comm.alltoall(outgoing) if d is not None]
+        return self._with_ghosts(fluid, [_rows(fluid, owned & (owner == self.rank))] + arrived)
+
+    def _with_ghosts(self, like: ParticleSet, owned: list[dict]) -> ParticleSet:
+        """The local set: these owned particles and, as ghosts, the others' owned particles near this slab."""
+        mine = {n: np.concatenate([p[n] for p in owned]) for n in like.arrays}
+        outgoing, self.send_ids = [], []
+        for s in range(self.size):
+            near = np.zeros(0, bool) if s == self.rank else self._near(mine["position"], s)
+            outgoing.append({n: a[near] for n, a in mine.items()} if near.any() else None)
+            self.send_ids.append(mine[PARTICLE_ID][near])
+        incoming = self.comm.alltoall(outgoing)
+        ghosts = [d for d in incoming if d is not None]
+        self.recv_ids = [d[PARTICLE_ID] if d is not None else np.zeros(0, np.int64) for d in incoming]
+        self._ids_key = None
+        self.partitions += 1
+        return self._assemble(like, [mine], ghosts)
+
+    # -- output --------------------------------------------------------------
+    def owned_count(self, fluid: ParticleSet) -> int:
+        return int(self.comm.allreduce(int(np.count_nonzero(fluid[GHOST] == 0))))
+
+    def gathered_fluid(self, fluid: ParticleSet) -> ParticleSet | None:
+        """The owned particles of all ranks on the leader, in particle-id order (collective)."""
+        mine = _rows(fluid, fluid[GHOST] == 0)
+        parts = self.comm.gather(mine, root=0)
+        if self.rank != 0:
+            return None
+        ids = np.concatenate([p[PARTICLE_ID] for p in parts])
+        order = np.argsort(ids)
+        names = [n for n in fluid.arrays if n not in OWN_FIELDS]
+        out = ParticleSet(fluid.kind, len(ids), fluid.dim)
+        for n in names:
+            out.set(n, np.concatenate([p[n] for p in parts])[order], fluid.units.get(n, ""))
+        return out
+
+    def gathered_state(self, state):
+        """A view of ``state`` with the whole fluid on the leader, None elsewhere (collective)."""
+        full = self.gathered_fluid(state.fluid)
+        if full is None:
+            return None
+        view = copy.copy(state)
+        view.fluid = full
+        view.sph = None  # the neighbour lists are this rank's, not the gathered set's
+        return view
+
+
+def _rows(pset: ParticleSet, mask: np.ndarray) -> dict:
+    return {n: a[mask] for n, a in pset.arrays.items()}
