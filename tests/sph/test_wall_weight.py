@@ -98,17 +98,27 @@ CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured at 0.3 s (3160 particles, dp = 0.01 m, h = 1.5 dp, cubic-lattice fill): "
-                          "pressure L2 0.0266 (target 0.02), max speed 2.69e-02 sqrt(gH) (target 1e-3); "
-                          "vertical reaction / weight within 1 % and no particle outside pass.  The cubic "
-                          "lattice cut by r <= R puts particles 0.075 dp from the wall (120 g at t = 0); "
-                          "with a ring fill (scratch driver) 0.0080 and 8.9e-03 at 0.2 s")
+                   reason="measured at 0.3 s (3140 particles, ring fill, dp = 0.01 m, h = 1.5 dp): pressure L2 "
+                          "0.0089 and vertical reaction / weight 0.9999 pass, no particle outside; max speed "
+                          "8.86e-03 sqrt(gH) (target 1e-3).  The motion is an axisymmetric overturning cell, "
+                          "not an acoustic mode: up the axis (8.7e-3), down the side wall (4.3e-3), in along "
+                          "the base, out under the surface.  It is a slow mode the start damping overdamps "
+                          "(kinetic energy x12 between 0.06 and 0.3 s as the damping ramps off) and viscosity "
+                          "removes slowly: max speed 9.1e-3 at 0.45 s, 6.8e-3 at 0.6, 2.6e-3 at 0.9, 2.3e-3 at "
+                          "1.2 s.  Drivers (mean a_z per ring at t = 0): the fill's kernel number density, "
+                          "(n/n0 - 1) g = +1.5 % on the axis ring of 3, -1.4 % at r = 1.5 dp; and the first wall "
+                          "ring sinks by 0.8 % g: the mirror traction M_tt of wall_pressure is flat although "
+                          "M_tt = -Z (by parts) and Z behind the concave wall is 0.013 larger.  Not the wall "
+                          "triangles (spacing 0.005: 8.6e-3), repulsion or table kind; curvature off: 6.1e-3.  "
+                          "Correcting M_tt by the curvature change of Z gives 7.3e-3 (p L2 0.0073) but moves the "
+                          "coupled tank's wall displacement from +4.7 % to +5.6 % of the FEM-alone value, so it "
+                          "is not applied until that is understood")
 def test_hydrostatic_cylinder_of_triangle_patches():
-    # VALIDATION.md row 1 in the upright cylinder (3D, R = H = 0.1 m, dp = 0.01 m, 3160
-    # particles, 2905 wall triangles), wall weights with curvature; the rest state issue 6
-    # rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s), then
-    # 0.15 s undamped; measured at 0.3 s.  H = the depth holding the water's volume
-    # (N dp^3 / (pi R^2); the cubic lattice inside r <= R holds 0.6 % more than pi R^2 H).
+    # VALIDATION.md row 1 in the upright cylinder (3D, R = H = 0.1 m, dp = 0.01 m, 3140
+    # particles in rings, 2905 wall triangles), wall weights with curvature; the rest state
+    # issue 6 rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s),
+    # then 0.15 s undamped; measured at 0.3 s.  H = the depth holding the water's volume
+    # (N dp^3 / (pi R^2)).
     sim = wcs.simulation(CYLINDER)
     st = sim.state
     harness.run_until(sim, 0.3)
