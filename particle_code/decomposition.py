@@ -52,6 +52,8 @@ class DecompositionError(ValueError):
 
 
 class SlabDecomposition:
+    """The split of the fluid among the ranks of ``comm`` (see the module doc); ``width`` (m) of the ghost layers."""
+
     def __init__(self, comm, case: dict):
         from .sph.constants import fluid_constants
 
