@@ -119,8 +119,6 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         else:
             vertices = triangles = None
         vertices, triangles = local.bcast((vertices, triangles), root=0)
-        if local.size > 1 and case.get("granular") is not None:
-            raise CouplingError("particle side: DEM grains run on one rank; run with --particle-ranks 1")
         nv, nt = len(vertices), len(triangles)
         link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
         blocks = [_owned_block(nt, r, local.size) for r in range(local.size)]
@@ -182,16 +180,15 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             exchange_time += time.perf_counter() - t0
             m = motion.reshape(2, nv, 3)
             patches.move(m[0], m[1])
-            values = sim.sample_probes()  # collective, as the gathers below
+            view = sim.output_state()  # collective: gathered once for the probes and the files
+            values = sim.sample_probes(view)
             if link.leader:
                 series.sample(t1, {"interface_force": forces.sum(axis=0),
                                    "interface_moment": np.cross(patches.vertices, forces).sum(axis=0), **values})
-            if _checkpoint_due(case, step):
-                view = sim.output_state()
-                if link.leader:
+                if _checkpoint_due(case, step):
                     _write_particle_checkpoint(out_dir, step + 1, view, series)
             if state.particle_sets() and (t1 >= next_snap * (1 - 1e-12) or step == n_steps - 1):
-                sim.write_snapshot(snapshots)
+                sim.write_snapshot(snapshots, view)
                 next_snap += snap_dt
             bar.update(t1, step + 1)
         if link.leader:

@@ -57,8 +57,6 @@ class SlabDecomposition:
     def __init__(self, comm, case: dict):
         from .sph.constants import fluid_constants
 
-        if case.get("granular") is not None:
-            raise DecompositionError("granular particles run on one rank; run with --particle-ranks 1")
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
         fl = fluid_constants(case)

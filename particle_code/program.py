@@ -25,6 +25,10 @@ from .fields import ACCUMULATORS, ParticleSet
 from .probes import probe_classes
 
 
+# Default of the output methods' ``view``: gather the output state now (a collective).
+GATHER = object()
+
+
 class SimulationFailed(RuntimeError):
     """The run cannot go on (non-finite state, particles escaped, ...); the message says why."""
 
@@ -95,9 +99,11 @@ class Simulation:
             pset = state.particle_set(kind)
             if pset is not None:
                 pset.allocate(fields)
-        if comm is not None and comm.size > 1 and state.fluid is not None:
-            from .decomposition import SlabDecomposition
+        if comm is not None and comm.size > 1 and state.particle_sets():
+            from .decomposition import DecompositionError, SlabDecomposition
 
+            if state.grains is not None:
+                raise DecompositionError("DEM grains run on one rank; run with --particle-ranks 1")
             state.decomposition = SlabDecomposition(comm, case)
             state.fluid = state.decomposition.partition(state.fluid)
         self.step.setup(state)
@@ -200,12 +206,13 @@ class Simulation:
         split = self.state.decomposition
         return self.state if split is None else split.gathered_state(self.state)
 
-    def sample_probes(self) -> dict:
+    def sample_probes(self, view=GATHER) -> dict:
         """Probe values (collective; {} off rank 0).
 
         On several ranks, probes that are sums over the particles' neighbours
         (``sample_local``) add up the ranks' shares; the others sample the fluid
-        gathered on rank 0.
+        gathered on rank 0 (``view``: this step's ``output_state()`` if already
+        gathered, None on the other ranks).
         """
         split = self.state.decomposition
         summed = {}
@@ -214,7 +221,8 @@ class Simulation:
 
             summed = {name: split.comm.reduce(probe.sample_local(self.state, split), op=MPI.SUM, root=0)
                       for name, probe in self.probes if hasattr(probe, "sample_local")}
-        view = self.output_state()
+        if view is GATHER:
+            view = self.output_state()
         if view is None:
             return {}
         return {name: summed[name] if name in summed else probe.sample(view, view.t)
@@ -273,9 +281,10 @@ class Simulation:
         self.timeseries = series
         return self.summary("ok")
 
-    def write_snapshot(self, snapshots) -> None:
-        """Append the particle sets to ``snapshots`` (collective; rank 0 writes)."""
-        view = self.output_state()
+    def write_snapshot(self, snapshots, view=GATHER) -> None:
+        """Append the particle sets to ``snapshots`` (collective unless ``view`` is given; rank 0 writes)."""
+        if view is GATHER:
+            view = self.output_state()
         if view is not None and snapshots is not None:
             snapshots.write(view.steps, view.t, view.particle_sets())
 
