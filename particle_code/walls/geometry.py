@@ -225,6 +225,52 @@ def vertex_pseudonormals(vertices, cells, cell_normal) -> np.ndarray:
     return _normalise(acc)
 
 
+@njit(cache=True)
+def _group_normals(cells, cell_normal, weight, start, members, crease_cos, out):
+    nc, nv = cells.shape
+    dim = cell_normal.shape[1]
+    for c in range(nc):
+        for a in range(nv):
+            v = cells[c, a]
+            acc = np.zeros(dim)
+            for k in range(start[v], start[v + 1]):
+                c2 = members[k] // nv
+                dot = 0.0
+                for d in range(dim):
+                    dot += cell_normal[c2, d] * cell_normal[c, d]
+                if dot < crease_cos:
+                    continue
+                w = weight[c2, members[k] % nv]
+                for d in range(dim):
+                    acc[d] += w * cell_normal[c2, d]
+            s = 0.0
+            for d in range(dim):
+                s += acc[d] * acc[d]
+            s = 1.0 / np.sqrt(s)
+            for d in range(dim):
+                out[c, a, d] = acc[d] * s
+
+
+def smoothing_group_normals(vertices, cells, cell_normal, crease_angle: float) -> np.ndarray:
+    """(C, nv, dim) unit normal at each corner of each cell, from the cell's smoothing group at the vertex.
+
+    The angle-weighted pseudonormal (3D; plain mean in 2D) of the cells around the
+    vertex whose normals lie within ``crease_angle`` (rad) of the cell's own: at a
+    smooth vertex the vertex pseudonormal, at a crease (a tank's floor-wall edge)
+    the normal of the cell's own side of it -- the side wall's radial normal at the
+    bottom ring, not its facet normal.
+    """
+    nc, nv = cells.shape
+    weight = corner_angles(vertices, cells) if vertices.shape[1] == 3 else np.ones((nc, nv))
+    flat = cells.ravel()
+    members = np.argsort(flat, kind="stable")           # entries c * nv + a, grouped by vertex
+    start = np.searchsorted(flat[members], np.arange(vertices.shape[0] + 1))
+    out = np.empty((nc, nv, cell_normal.shape[1]))
+    _group_normals(cells, np.ascontiguousarray(cell_normal), np.ascontiguousarray(weight), start, members,
+                   float(np.cos(crease_angle)), out)
+    return out
+
+
 def edge_pseudonormals(cell_edges, cell_normal, n_edges) -> np.ndarray:
     """Edge pseudonormals (Baerentzen & Aanaes 2005): n_e = (n_1 + n_2)/|n_1 + n_2|.
 

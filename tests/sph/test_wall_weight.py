@@ -99,25 +99,19 @@ CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="measured at 0.3 s (3140 particles, ring fill, dp = 0.01 m, h = 1.5 dp): pressure L2 "
-                          "0.0089 and vertical reaction / weight 0.9999 pass, no particle outside; max speed "
-                          "8.86e-03 sqrt(gH) (target 1e-3).  The motion is an axisymmetric overturning cell, "
-                          "not an acoustic mode: up the axis (8.7e-3), down the side wall (4.3e-3), in along "
-                          "the base, out under the surface.  It is a slow mode the start damping overdamps "
-                          "(kinetic energy x12 between 0.06 and 0.3 s as the damping ramps off) and viscosity "
-                          "removes slowly: max speed 9.1e-3 at 0.45 s, 6.8e-3 at 0.6, 2.6e-3 at 0.9, 2.3e-3 at "
-                          "1.2 s.  Drivers (mean a_z per ring at t = 0): the fill's kernel number density, "
-                          "(n/n0 - 1) g = +1.5 % on the axis ring of 3, -1.4 % at r = 1.5 dp; and the first wall "
-                          "ring sinks by 0.8 % g: the mirror traction M_tt of wall_pressure is flat although "
-                          "M_tt = -Z (by parts) and Z behind the concave wall is 0.013 larger.  Not the wall "
-                          "triangles (spacing 0.005: 8.6e-3), repulsion or table kind; curvature off: 6.1e-3.  "
-                          "Correcting M_tt by the curvature change of Z gives 7.3e-3 (p L2 0.0073) but moves the "
-                          "coupled tank's wall displacement from +4.7 % to +5.6 % of the FEM-alone value, so it "
-                          "is not applied until that is understood")
+                          "0.0092 and vertical reaction / weight 1.0002 pass, no particle outside; max speed "
+                          "5.4e-03 sqrt(gH) (target 1e-3; 8.9e-3 before shifting and the crease normals).  "
+                          "What is left is a slow axisymmetric overturning cell, up the axis and down the side "
+                          "wall, that the damped start holds back and viscosity removes slowly.  Its drivers: "
+                          "the rings' uneven kernel number density, which particle shifting during the damped "
+                          "start only partly evens out (3.8e-3 at 0.5 s with a 0.4 s settle, 3.2e-3 with "
+                          "shifting throughout), and the flat M_tt of wall_pressure behind the concave wall "
+                          "(M_tt = -Z(d, kappa) exactly; that fix moves the coupled tank past its 5 % target)")
 def test_hydrostatic_cylinder_of_triangle_patches():
     # VALIDATION.md row 1 in the upright cylinder (3D, R = H = 0.1 m, dp = 0.01 m, 3140
     # particles in rings, 2905 wall triangles), wall weights with curvature; the rest state
-    # issue 6 rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s),
-    # then 0.15 s undamped; measured at 0.3 s.  H = the depth holding the water's volume
+    # issue 6 rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s,
+    # with particle shifting), then 0.15 s undamped; measured at 0.3 s.  H = the depth holding the water's volume
     # (N dp^3 / (pi R^2)).
     sim = wcs.simulation(CYLINDER)
     st = sim.state

@@ -125,3 +125,29 @@ def test_wallmesh_input_errors():
         m.move_to(np.zeros((2, 3)))
     with pytest.raises(KeyError, match="no wall region 'roof'"):
         m.region_cells("roof")
+
+
+def test_corner_normals_follow_the_smoothing_group_at_a_crease():
+    # Along a tank's floor edge the side wall's corners take the radial normal (its
+    # own smooth side), not the facet normal, and the floor's corners the floor normal.
+    from particle_code.walls.geometry import smoothing_group_normals
+
+    R = 0.1
+    m = shapes.cylinder(R, 0.15, 0.01, base=True)
+    cn = smoothing_group_normals(m.vertices, m.cells, m.cell_normal, m.crease_angle)
+    at_edge = np.abs(m.vertices[m.cells][:, :, 2]) < 1e-12
+    at_edge &= np.hypot(m.vertices[m.cells][:, :, 0], m.vertices[m.cells][:, :, 1]) > R * (1 - 1e-9)
+    side = np.abs(m.cell_normal[:, 2]) < 0.5
+    v = m.vertices[m.cells][:, :, :2]
+    radial = -v / np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-300)
+    s = at_edge & side[:, None]
+    f = at_edge & ~side[:, None]
+    assert s.sum() > 100 and f.sum() > 50
+    # horizontally radial; the staggered rows' triangles lean by about sagitta / row height,
+    # so the group normal keeps a vertical part of that order (0.0047 here)
+    horizontal = cn[s][:, :2] / np.linalg.norm(cn[s][:, :2], axis=1, keepdims=True)
+    np.testing.assert_allclose(horizontal, radial[s], atol=1e-4)
+    assert np.abs(cn[s][:, 2]).max() < 0.01
+    np.testing.assert_allclose(cn[f], np.tile([0.0, 0.0, 1.0], (f.sum(), 1)), atol=1e-12)
+    # a facet normal there differs from the radial one by up to half the facet angle
+    assert np.abs(m.cell_normal[np.nonzero(s)[0], :2] - radial[s]).max() > 0.02
