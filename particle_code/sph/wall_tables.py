@@ -559,19 +559,23 @@ def _quadrant_strip(kind, w, dwdr, dim, s, d2, Q, xg, wg):
 
 
 @njit
-def _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq):
+def _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq, M12):
     """Zq[a, b] = int_{s1 > q_a, s2 > q_b} g2 (the quadrant behind two orthogonal walls at q_a, q_b).
 
-    Gq[a, b] = -dZq/dd1 (the slice at s1 = q_a); Nq likewise with the viscous integrand.
-    The s1 integral runs cumulatively from the support down, interval by interval.
+    Gq[a, b] = -dZq/dd1 (the slice at s1 = q_a); Nq likewise with the viscous integrand;
+    M12[a, b] = int (W'/r) s1 s2 dV = -int_{s1 > q_a} s1 P(sqrt(s1^2 + q_b^2)) ds1 (by parts in
+    s2: the first moment of the face s2 = q_b; P the kernel integrated along the crease).
+    The s1 integrals run cumulatively from the support down, interval by interval.
     """
     nq = qs.shape[0]
     for b in range(nq):
         d2 = qs[b]
         accz = 0.0
         accn = 0.0
+        accm = 0.0
         Zq[nq - 1, b] = 0.0
         Nq[nq - 1, b] = 0.0
+        M12[nq - 1, b] = 0.0
         for a in range(nq - 1, -1, -1):
             Gq[a, b] = _quadrant_strip(0, w, dwdr, dim, qs[a], d2, Q, xg, wg)
             if a == nq - 1:
@@ -582,8 +586,10 @@ def _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq):
                 s = mid + half * xg[k]
                 accz += wg[k] * half * _quadrant_strip(0, w, dwdr, dim, s, d2, Q, xg, wg)
                 accn += wg[k] * half * _quadrant_strip(1, w, dwdr, dim, s, d2, Q, xg, wg)
+                accm -= wg[k] * half * s * _projected(0, w, dwdr, dim, math.sqrt(s * s + d2 * d2), Q, xg, wg)
             Zq[a, b] = accz
             Nq[a, b] = accn
+            M12[a, b] = accm
 
 
 @dataclass(frozen=True)
@@ -591,7 +597,10 @@ class QuadrantTables:
     """Integrals over the quadrant behind two orthogonal flat walls at q1 = d1/h, q2 = d2/h.
 
     z[a, b] (dimensionless), g[a, b] = -dZq/dd1 times h, n[a, b] times h^2, on
-    q0 + i dq in both directions (g for the other wall is g[b, a]).
+    q0 + i dq in both directions (g for the other wall is g[b, a]).  The moments
+    int_quadrant (W'/r) s s dV of the hydrostatic mirror (dimensionless): m11[a, b]
+    along wall 1's normal (m22 = m11[b, a]), m12 the off-diagonal, mtt along the
+    crease (continuous: by parts m11 = -(q1 g + z), mtt = -z).
     """
 
     q0: float
@@ -599,14 +608,20 @@ class QuadrantTables:
     z: np.ndarray
     g: np.ndarray
     n: np.ndarray
+    m11: np.ndarray
+    m12: np.ndarray
+    mtt: np.ndarray
     support_ratio: float
 
     def arrays(self):
         return (self.q0, self.dq, self.z, self.g, self.n)
 
+    def moments(self):
+        return (self.q0, self.dq, self.m11, self.m12, self.mtt)
+
 
 DQ_QUADRANT = 0.025
-QUADRANT_VERSION = 1
+QUADRANT_VERSION = 2
 
 
 @functools.lru_cache(maxsize=None)
@@ -618,25 +633,35 @@ def quadrant_tables(kernel: str, dim: int) -> QuadrantTables:
         try:
             with np.load(path) as data:
                 return QuadrantTables(float(data["q0"]), float(data["dq"]), data["z"], data["g"], data["n"],
-                                      float(data["support_ratio"]))
+                                      data["m11"], data["m12"], data["mtt"], float(data["support_ratio"]))
         except (OSError, KeyError, ValueError):
             pass
     w, dwdr, Q = _kernel_funcs(kernel, dim)
     xg, wg = _gauss(12 if dim == 3 else 16)
     nq = int(round((Q - Q_MIN) / DQ_QUADRANT)) + 1
     qs = Q_MIN + DQ_QUADRANT * np.arange(nq)
-    Zq, Gq, Nq = (np.zeros((nq, nq)) for _ in range(3))
-    _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq)
-    out = QuadrantTables(Q_MIN, DQ_QUADRANT, Zq, Gq, Nq, Q)
+    Zq, Gq, Nq, M12 = (np.zeros((nq, nq)) for _ in range(4))
+    _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq, M12)
+    out = QuadrantTables(Q_MIN, DQ_QUADRANT, Zq, Gq, Nq, -(qs[:, None] * Gq + Zq), M12, -Zq, Q)
     if path is not None:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, q0=out.q0, dq=out.dq, z=Zq, g=Gq, n=Nq, support_ratio=Q)
+            np.savez(tmp, q0=out.q0, dq=out.dq, z=Zq, g=Gq, n=Nq, m11=out.m11, m12=M12, mtt=out.mtt,
+                     support_ratio=Q)
             os.replace(tmp, path)
         except OSError:
             pass
     return out
+
+
+@njit(cache=True, inline="always")
+def quadrant_moments(q1, q2, q0, dq, m11, m12, mtt, Q):
+    """(M11, M22, M12, Mtt) of the quadrant at q1, q2 in the frame (n1, n2, crease) (0 beyond the support)."""
+    if q1 >= Q or q2 >= Q:
+        return 0.0, 0.0, 0.0, 0.0
+    return (_bilin(m11, q0, dq, q0, dq, q1, q2), _bilin(m11, q0, dq, q0, dq, q2, q1),
+            _bilin(m12, q0, dq, q0, dq, q1, q2), _bilin(mtt, q0, dq, q0, dq, q1, q2))
 
 
 @njit(cache=True, inline="always")
@@ -688,6 +713,91 @@ def _fill_lattice(w, dwdr, dim, qs, Q, a, z, g, n, mnn, mtt):
         n[p] = sn * vol
         mnn[p] = smn * vol
         mtt[p] = smt * vol
+
+
+@njit
+def _fill_lattice_quadrant(w, dwdr, dim, qs, Q, a, z, g, n, m11, m12, mtt):
+    """The quadrant tables as sums over the two walls' particle lattices (h = 1, a = dp/h).
+
+    Wall particles at depths s1 = q1 + (i + 1/2) a, s2 = q2 + (j + 1/2) a behind
+    both walls, along the crease at k a: the part of ``_fill_lattice``'s two
+    half-space sums that both count.
+    """
+    nq = qs.shape[0]
+    nl = int(math.ceil(Q / a)) + int(math.ceil(1.0 / a)) + 2
+    nt = int(math.ceil(Q / a)) + 1 if dim == 3 else 0
+    vol = a ** dim
+    for p in range(nq * nq):
+        pa = p // nq
+        pb = p % nq
+        sz = sg = sn = s11 = s12 = stt = 0.0
+        for i in range(nl):
+            s1 = qs[pa] + (i + 0.5) * a
+            if s1 >= Q:
+                break
+            if s1 <= -Q:
+                continue
+            for j in range(nl):
+                s2 = qs[pb] + (j + 0.5) * a
+                if s2 >= Q:
+                    break
+                if s2 <= -Q:
+                    continue
+                for k in range(-nt, nt + 1):
+                    t = k * a
+                    r2 = s1 * s1 + s2 * s2 + t * t
+                    if r2 >= Q * Q:
+                        continue
+                    r = math.sqrt(r2)
+                    f = dwdr(r, 1.0) / r if r > 0.0 else 0.0
+                    sz += w(r, 1.0)
+                    sg -= f * s1
+                    sn += -r2 * f / (r2 + ETA2)
+                    s11 += f * s1 * s1
+                    s12 += f * s1 * s2
+                    stt += f * t * t
+        z[pa, pb] = sz * vol
+        g[pa, pb] = sg * vol
+        n[pa, pb] = sn * vol
+        m11[pa, pb] = s11 * vol
+        m12[pa, pb] = s12 * vol
+        mtt[pa, pb] = stt * vol
+
+
+@functools.lru_cache(maxsize=None)
+def lattice_quadrant_tables(kernel: str, dim: int, h_over_dp: float) -> QuadrantTables:
+    """``quadrant_tables`` as wall-particle lattice sums at spacing dp, the crease partner of ``lattice_wall_tables``.
+
+    With the lattice half-space tables the quadrant behind two walls must be
+    taken off as the same lattice's sum, or the corner keeps the difference
+    between the lattice and the continuous quadrant (measured: 0.2 g on the
+    second particle row of a box corner).  Kept per (kernel, dim, h/dp) in memory
+    and under ``NUMBA_CACHE_DIR`` like ``quadrant_tables``.
+    """
+    cont = quadrant_tables(kernel, dim)
+    names = ("z", "g", "n", "m11", "m12", "mtt")
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    tag = f"{kernel}_{dim}d_quadrant_lattice_{h_over_dp:.12g}_v{QUADRANT_VERSION}.npz"
+    path = Path(root) / "wall_tables" / tag if root else None
+    if path is not None and path.is_file():
+        try:
+            with np.load(path) as data:
+                return dataclasses.replace(cont, **{k: data[k] for k in names})
+        except (OSError, KeyError, ValueError):
+            pass
+    w, dwdr, Q = _kernel_funcs(kernel, dim)
+    qs = cont.q0 + cont.dq * np.arange(cont.z.shape[0])
+    arrs = dict(zip(names, (np.empty_like(cont.z) for _ in names)))
+    _fill_lattice_quadrant(w, dwdr, dim, qs, Q, 1.0 / float(h_over_dp), *arrs.values())
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez(tmp, **arrs)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return dataclasses.replace(cont, **arrs)
 
 
 @functools.lru_cache(maxsize=None)

@@ -346,7 +346,7 @@ def wall_density_rate(rho, v, count, normal, wvel, Gs, drho):
 
 @njit(cache=True, parallel=True)
 def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, body, q0, dq, mnn, mtt, Q,
-                               acc, force):
+                               overlap, oq0, odq, om11, om12, omtt, acc, force):
     """Mirror-fluid pressure per sheet k (m/s^2); force[a, k] = m_a times sheet k's part (N).
 
         dv_a/dt += 2 (p_a/rho_a) G_k n_k + M_nn (b.n_k) n_k + M_tt (b - (b.n_k) n_k)
@@ -357,7 +357,10 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, body, q
     base acceleration; Adami et al. 2012 eq. 27 use the same idea for wall
     particles): -(1/rho_a) int_Omega (p_j - p_a) grad W dV = M b with the moment
     tensor M = int_Omega (W'/r) s s dV (s = x_j - x_a) of the flat tables.  With
-    ``body`` = 0 only the first term is left.
+    ``body`` = 0 only the first term is left.  Near a right-angle concave crease
+    (``overlap``, as in ``sheet_weights``) the quadrant behind both sheets lies in
+    both half-spaces: its moment (``wall_tables.quadrant_moments``) is taken off
+    once, half from each sheet.
 
     M is flat although behind a curved wall, by parts along the axis of a
     cylinder, M_tt = -Z(d, kappa) exactly.  Tried: with that change the coupled
@@ -377,6 +380,29 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, body, q
                 a = s * Gs[i, k] * nd + mn * bn * nd + mt * (body[d] - bn * nd)
                 acc[i, d] += a
                 force[i, k, d] += mass[i] * a
+        if not overlap:
+            continue
+        for k in range(count[i]):
+            for l in range(k + 1, count[i]):
+                dot = 0.0
+                b1 = 0.0
+                b2 = 0.0
+                for d in range(dim):
+                    dot += normal[i, k, d] * normal[i, l, d]
+                    b1 += body[d] * normal[i, k, d]
+                    b2 += body[d] * normal[i, l, d]
+                if abs(dot) > 0.1:
+                    continue
+                m11, m22, m12, mtq = wt.quadrant_moments(dist[i, k] / h, dist[i, l] / h, oq0, odq, om11, om12,
+                                                         omtt, Q)
+                for d in range(dim):
+                    n1 = normal[i, k, d]
+                    n2 = normal[i, l, d]
+                    a = -((m11 * b1 + m12 * b2) * n1 + (m12 * b1 + m22 * b2) * n2
+                          + mtq * (body[d] - b1 * n1 - b2 * n2))
+                    acc[i, d] += a
+                    force[i, k, d] += 0.5 * mass[i] * a
+                    force[i, l, d] += 0.5 * mass[i] * a
 
 
 @njit(cache=True, parallel=True)
@@ -471,7 +497,7 @@ def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, ta
     else:
         kap[:] = 0.0
     fl = context(state).fl
-    oz = wt.quadrant_tables(fl.kernel.name, dim)
+    oz = state.wall_quadrant_tables
     sheet_weights(fl.h, wc.count, dist, kap, normal, overlap, *tables.arrays(), *oz.arrays(),
                   wc.Z, wc.G, wc.N, f["wall_weight"])
     wc.force.fill(0.0)
@@ -484,8 +510,10 @@ def weight_tables(state, kind: str):
     fl = context(state).fl
     if kind == "lattice":
         tables = wt.lattice_wall_tables(fl.kernel.name, fl.dim, round(fl.h / fl.dp, 12))
+        state.wall_quadrant_tables = wt.lattice_quadrant_tables(fl.kernel.name, fl.dim, round(fl.h / fl.dp, 12))
     else:
         tables = wt.wall_tables(fl.kernel.name, fl.dim)
+        state.wall_quadrant_tables = wt.quadrant_tables(fl.kernel.name, fl.dim)
     state.wall_tables = tables
     return tables
 
@@ -530,9 +558,7 @@ class WallWeight(Effect):
     def setup(self, state):
         # The walls may be attached after setup (tests, or the FEM interface at the handshake);
         # run() refuses a state without them.
-        fl = context(state).fl
         self.tables = weight_tables(state, self.params["table"])
-        wt.quadrant_tables(fl.kernel.name, fl.dim)
 
     def run(self, state, t, dt):
         if state.walls is None:
@@ -594,7 +620,8 @@ class WallPressure(Effect):
         force = np.zeros_like(wc.force)
         wall_pressure_acceleration(fl.h, f["pressure"], f["density"], f["mass"], wc.count, dist, normal, wc.G,
                                    self.body_acceleration(state, t), T.q0, T.dq, T.mnn, T.mtt,
-                                   T.support_ratio, f["acceleration"], force)
+                                   T.support_ratio, self.case["effects"]["wall_weight"]["corner_overlap"],
+                                   *state.wall_quadrant_tables.moments(), f["acceleration"], force)
         wc.force += force
         _scatter(state, wc, force)
 

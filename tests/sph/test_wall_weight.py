@@ -62,17 +62,18 @@ def test_fluid_at_rest_is_balanced_at_the_walls():
     worst = np.abs(a[near & below]).max() / G
     bulk = np.abs(a[~near & below]).max() / G
     print(f"residual |a| at the walls {worst:.3f} g, in the bulk {bulk:.3f} g")
-    # measured (h = 1.5 dp): 0.174 g worst (wall particles within ~3 dp of the free surface, where
-    # the mirror half-space extends above the surface), 0.018 g in the bulk (0.281 g and 0.041 g
-    # at h = 1.3 dp, whose discrete gradient moment is 0.974)
-    assert worst < 0.2
+    # measured (h = 1.5 dp): 0.067 g worst (the box corners' second particle rows), 0.018 g in the
+    # bulk.  0.174 g before the corner quadrant was taken off as a lattice sum with its hydrostatic
+    # moments (wall_tables.lattice_quadrant_tables); 0.281 g and 0.041 g at h = 1.3 dp, whose
+    # discrete gradient moment is 0.974
+    assert worst < 0.1
 
 
 def test_hydrostatic_box():
     # 800 particles, dp = 0.01 m, h = 1.5 dp; damped start to 0.4 s (settling_damping), undamped
-    # to 1.0 s; measured at 1.0 s.  Measured: pressure L2 0.0063 rho0 g H, max speed 5.6e-4
+    # to 1.0 s; measured at 1.0 s.  Measured: pressure L2 0.0063 rho0 g H, max speed 5.1e-4
     # sqrt(gH), vertical reaction on all wall vertices / weight 1.0000; on the floor vertices
-    # alone 0.9867 (the side walls carry 1.3 % of the weight: the tangential hydrostatic
+    # alone 0.9869 (the side walls carry 1.3 % of the weight: the tangential hydrostatic
     # mirror traction M_tt b_t of wall_pressure, and the wall viscosity).
     sim = _box_sim()
     st = sim.state
@@ -99,8 +100,9 @@ CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="measured at 0.3 s (3140 particles, ring fill, dp = 0.01 m, h = 1.5 dp): pressure L2 "
-                          "0.0092 and vertical reaction / weight 1.0002 pass, no particle outside; max speed "
-                          "5.4e-03 sqrt(gH) (target 1e-3; 8.9e-3 before shifting and the crease normals).  "
+                          "0.0070 and vertical reaction / weight 1.0002 pass, no particle outside; max speed "
+                          "5.3e-03 sqrt(gH) (target 1e-3; 8.9e-3 before shifting, the crease normals and "
+                          "the lattice quadrant).  "
                           "What is left is a slow axisymmetric overturning cell, up the axis and down the side "
                           "wall, that the damped start holds back and viscosity removes slowly.  Its drivers: "
                           "the rings' uneven kernel number density, which particle shifting during the damped "

@@ -197,3 +197,43 @@ def test_lattice_sum_of_full_kernel():
     # (quoted in the module docstring; Wendland C2 at h/dp = 1.3 is 1 % high).
     assert abs(wt.lattice_sum("morris_quintic", 2, 1.0) - 1.0) < 1e-3
     assert abs(wt.lattice_sum("wendland_c2", 2, 1.3) - 1.0105) < 1e-3
+
+
+def test_lattice_quadrant_closes_the_corner():
+    # A fluid particle on the lattice in a 2D box corner: its own sum over the fluid lattice,
+    # plus the two walls' lattice half-space tables, minus the lattice quadrant (counted by
+    # both), is the full-lattice sum -- for Z and for the hydrostatic moments (W'/r) s s,
+    # to the tables' interpolation error (q = d/h falls between table points).
+    kernel, dim, hdp = "wendland_c2", 2, 1.5
+    a = 1.0 / hdp
+    T = wt.lattice_wall_tables(kernel, dim, hdp)
+    Qt = wt.lattice_quadrant_tables(kernel, dim, hdp)
+    w, dwdr, Q = wt._kernel_funcs(kernel, dim)
+    m = int(np.ceil(Q / a)) + 3
+    k = np.arange(-m, m + 1)
+    for i1, i2 in ((0, 0), (0, 1), (1, 2)):
+        d1, d2 = (i1 + 0.5) * a, (i2 + 0.5) * a           # distances to wall 1 (x = 0) and wall 2 (y = 0)
+        X, Y = np.meshgrid((k + 0.5) * a - d1, (k + 0.5) * a - d2, indexing="ij")   # lattice relative to the particle
+        r = np.hypot(X, Y)
+        W = np.array([w(x, 1.0) if x < Q else 0.0 for x in r.ravel()]).reshape(r.shape)
+        F = np.array([dwdr(x, 1.0) / x if 0 < x < Q else 0.0 for x in r.ravel()]).reshape(r.shape)
+        fluid = (X + d1 > 0) & (Y + d2 > 0)
+        vol = a ** dim
+        full_z = W.sum() * vol
+        full_m = np.array([[(F * X * X).sum(), (F * X * Y).sum()], [(F * X * Y).sum(), (F * Y * Y).sum()]]) * vol
+        fz = W[fluid].sum() * vol
+        fm = np.array([[(F * X * X)[fluid].sum(), (F * X * Y)[fluid].sum()],
+                       [(F * X * Y)[fluid].sum(), (F * Y * Y)[fluid].sum()]]) * vol
+        q1, q2 = d1, d2                                    # h = 1
+        z1, z2 = T(np.array([q1]))[0][0], T(np.array([q2]))[0][0]
+        mn1, mt1 = wt.moment_lookup(q1, T.q0, T.dq, T.mnn, T.mtt, T.support_ratio)
+        mn2, mt2 = wt.moment_lookup(q2, T.q0, T.dq, T.mnn, T.mtt, T.support_ratio)
+        zq = wt.quadrant_lookup(q1, q2, Qt.q0, Qt.dq, Qt.z, Qt.g, Qt.n, Qt.support_ratio)[0]
+        m11, m22, m12, _ = wt.quadrant_moments(q1, q2, *Qt.moments(), Qt.support_ratio)
+        walls_m = np.array([[mn1 + mt2 - m11, -m12], [-m12, mt1 + mn2 - m22]])
+        # wall 1's normal is x: its mnn acts on xx, wall 2's mtt too; the quadrant's off-diagonal
+        # enters with the sign of s1 s2 = (-X)(-Y)
+        walls_m[0, 1] = walls_m[1, 0] = -m12
+        assert abs(fz + z1 + z2 - zq - full_z) < 2e-3, (i1, i2, fz + z1 + z2 - zq, full_z)
+        np.testing.assert_allclose(fm + walls_m, full_m, atol=5e-3)
+        assert abs(fm[0, 1] - m12) < 5e-3
