@@ -15,7 +15,9 @@ density that varies by a few per cent, and the pressure force reads that as a
 body force of a few per cent of g that no pressure field can balance: it drives
 a slow circulation.  Shifting evens the concentration out; run during the damped
 start (``end`` = the settling duration) it is the packing step of the initial
-state, run throughout it keeps a violent flow's particles from clumping.
+state (validated here only in that use and on a jittered lattice,
+``tests/sph/test_shifting.py``); run throughout it is the shifting of violent
+flows in the literature.
 
 The particle's density and velocity are carried to the new position to first
 order, rho_a += delta r_a . grad rho_a and v_a += (grad v_a)^T delta r_a, with
@@ -27,8 +29,8 @@ Particles with C_a below ``surface_threshold`` times the full-lattice sum
 (within about one support of a free surface, where grad C points into the
 fluid because the fluid ends) are not shifted: there the concentration
 gradient is the surface, not unevenness.  Each shift is limited to
-``max_shift`` dp per step (Lind et al. cap it at 0.2 h): shifting is a
-correction of the particle order, not transport.
+``max_shift`` dp per step: shifting is a correction of the particle order, not
+transport.
 
 The shift is computed after the drift with the step's neighbour lists (valid to
 the one step's drift within the Verlet skin, and the displacement counts

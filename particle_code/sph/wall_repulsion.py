@@ -83,8 +83,7 @@ class WallRepulsion(Effect):
         k = self.params["stiffness"]
         self.k = k if k is not None else fl.mass * (fl.c0 / 5.0) ** 2 / self.r0 ** 2
         if self.own:
-            from . import wall_tables as wt
-            self.tables = wt.wall_tables(fl.kernel.name, fl.dim)
+            self.tables = ww.weight_tables(state, "continuous")
 
     def run(self, state, t, dt):
         if state.walls is None:

@@ -46,7 +46,9 @@ Near a concave crease the region behind two sheets is the union of two
 half-spaces; adding both sheets counts the wedge behind both twice (at a 90 deg
 edge of a box that wedge is a quadrant, a quarter of the kernel at the edge).
 ``corner_overlap = true`` (default) subtracts, for sheet pairs that meet at
-about a right angle, the quadrant integrals of ``wall_tables.quadrant_tables``.
+about a right angle, the quadrant integrals of ``wall_tables.quadrant_tables``
+(as lattice sums, ``lattice_quadrant_tables``, with the lattice tables) from the
+weights and from the hydrostatic moments of ``wall_pressure``.
 
 Action and reaction: every wall force on a particle (pressure, viscous,
 repulsion) is also scattered with the opposite sign to the vertices of the

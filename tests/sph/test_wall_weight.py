@@ -139,3 +139,33 @@ def test_hydrostatic_cylinder_of_triangle_patches():
     if abs(ratio - 1.0) >= 0.01:
         missed.append(f"vertical reaction / weight {ratio:.4f} (target within 1 %)")
     assert not missed, "; ".join(missed)
+
+
+def test_repulsion_alone_is_the_linear_spring(tmp_path):
+    # wall_repulsion without wall weights queries the walls itself: a particle at rest at
+    # d < r0 = 0.5 dp from the floor gets a = k (r0 - d) / m along the normal, k = m (c0/5)^2 / r0^2.
+    text = CASE.read_text()
+    for name in ("wall_weight", "wall_pressure", "wall_viscosity"):
+        text = text.replace(f"[effects.{name}]\n", "")
+    text = text.replace("alpha = 0.1\n[effects.wall_repulsion]", "[effects.wall_repulsion]")
+    path = tmp_path / "box_repulsion_only.toml"
+    path.write_text(text)
+    sim = wcs.simulation(path)
+    st = sim.state
+    assert "wall_weight" not in st.case["effects"]
+    f = st.fluid
+    floor = f["position"][:, 1] < 0.01
+    f["position"][floor, 1] = np.linspace(0.001, 0.0049, floor.sum())
+    st.zero_accumulators()
+    sim.step.run_phases(st, st.t, 1e-5, ("neighbours", "density", "pressure"))
+    effect = next(e for e in sim.step.effects if e.name == "wall_repulsion")
+    sim.step.run_effect(effect, st, st.t, 1e-5)
+    floor = f["position"][:, 1] < 0.005           # the neighbour phase has reordered the particles
+    fl = st.sph.fl
+    r0 = 0.5 * fl.dp
+    d = f["position"][floor, 1]
+    expected = (fl.c0 / 5.0) ** 2 / r0 ** 2 * (r0 - d)
+    inner = (f["position"][floor, 0] > r0) & (f["position"][floor, 0] < W - r0)   # the floor is the nearest wall
+    np.testing.assert_allclose(f["acceleration"][floor, 1][inner], expected[inner], rtol=1e-12)
+    np.testing.assert_allclose(st.wall_loads.force[:, 1].sum(), -(f["mass"][floor] * f["acceleration"][floor, 1]).sum(),
+                               rtol=1e-12)
