@@ -52,7 +52,7 @@ from . import wall_tables as wt
 from . import wall_weight as ww
 from .kernels import shape_fac, shape_w
 from .neighbour_search import context
-from .pairs import kernel_args, separation
+from .pairs import kernel_args, relative, separation
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -62,102 +62,149 @@ def concentration_sums(code, wscale, fscale, inv_h, x, v, rho, xs, vs, rhos, vol
 
     conc[a] += sum V_b W_ab; grad_c[a] += sum V_b grad_a W_ab (1/m); and with ``carry``
     moment[a] += sum V_b grad_a W_ab (x) (x_b - x_a), grad_rho[a] += sum V_b (rho_b - rho_a) grad_a W_ab,
-    grad_v[a, d] += sum V_b (v_b,d - v_a,d) grad_a W_ab.
+    grad_v[a, d] += sum V_b (v_b,d - v_a,d) grad_a W_ab.  The arrays have three components
+    in 2D too (the third stays 0).  Per particle, scalars accumulate and are written once.
     """
-    dim = x.shape[1]
     for i in prange(x.shape[0]):
+        c = gx = gy = gz = 0.0
+        mxx = mxy = mxz = myx = myy = myz = mzx = mzy = mzz = 0.0
+        rx = ry = rz = 0.0
+        uxx = uxy = uxz = uyx = uyy = uyz = uzx = uzy = uzz = 0.0   # u_dc = sum V (v_b - v_a)_d grad_c W
         for k in range(start[i], start[i + 1]):
             j = pairs[k]
             dx, dy, dz = separation(x, i, xs, j, per)
             r = (dx * dx + dy * dy + dz * dz) ** 0.5
             q = r * inv_h
             vol = vols[j]
-            conc[i] += vol * wscale * shape_w(code, q)
+            c += vol * wscale * shape_w(code, q)
             f = vol * fscale * shape_fac(code, q)       # V_b (1/r) dW/dr
-            g = (f * dx, f * dy, f * dz)               # V_b grad_a W_ab
-            sep = (-dx, -dy, -dz)                      # x_b - x_a
-            drho = rhos[j] - rho[i]
-            for a in range(dim):
-                grad_c[i, a] += g[a]
-            if not carry:
-                continue
-            for a in range(dim):
-                grad_rho[i, a] += drho * g[a]
-                for c in range(dim):
-                    moment[i, a, c] += g[a] * sep[c]
-                    grad_v[i, c, a] += (vs[j, c] - v[i, c]) * g[a]
+            ax, ay, az = f * dx, f * dy, f * dz         # V_b grad_a W_ab
+            gx += ax
+            gy += ay
+            gz += az
+            if carry:
+                # x_b - x_a = -(dx, dy, dz)
+                mxx -= ax * dx
+                mxy -= ax * dy
+                mxz -= ax * dz
+                myx -= ay * dx
+                myy -= ay * dy
+                myz -= ay * dz
+                mzx -= az * dx
+                mzy -= az * dy
+                mzz -= az * dz
+                drho = rhos[j] - rho[i]
+                rx += drho * ax
+                ry += drho * ay
+                rz += drho * az
+                wx, wy, wz = relative(vs, j, v, i)      # v_b - v_a
+                uxx += wx * ax
+                uxy += wx * ay
+                uxz += wx * az
+                uyx += wy * ax
+                uyy += wy * ay
+                uyz += wy * az
+                uzx += wz * ax
+                uzy += wz * ay
+                uzz += wz * az
+        conc[i] += c
+        grad_c[i, 0] += gx
+        grad_c[i, 1] += gy
+        grad_c[i, 2] += gz
+        if carry:
+            moment[i, 0, 0] += mxx
+            moment[i, 0, 1] += mxy
+            moment[i, 0, 2] += mxz
+            moment[i, 1, 0] += myx
+            moment[i, 1, 1] += myy
+            moment[i, 1, 2] += myz
+            moment[i, 2, 0] += mzx
+            moment[i, 2, 1] += mzy
+            moment[i, 2, 2] += mzz
+            grad_rho[i, 0] += rx
+            grad_rho[i, 1] += ry
+            grad_rho[i, 2] += rz
+            grad_v[i, 0, 0] += uxx
+            grad_v[i, 0, 1] += uxy
+            grad_v[i, 0, 2] += uxz
+            grad_v[i, 1, 0] += uyx
+            grad_v[i, 1, 1] += uyy
+            grad_v[i, 1, 2] += uyz
+            grad_v[i, 2, 0] += uzx
+            grad_v[i, 2, 1] += uzy
+            grad_v[i, 2, 2] += uzz
 
 
 @njit(cache=True, inline="always")
-def _solve(m, b, dim, out):
-    """out = m^-1 b for a 2x2 / 3x3 m by Cramer's rule; False (out untouched) if m is near singular."""
+def _inverse(m, dim):
+    """(ok, m^-1 as a 3x3 tuple of rows) of the leading dim x dim block of m (2D: third row/column 0)."""
     if dim == 2:
         det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
         if abs(det) < 1e-3:
-            return False
-        out[0] = (m[1, 1] * b[0] - m[0, 1] * b[1]) / det
-        out[1] = (m[0, 0] * b[1] - m[1, 0] * b[0]) / det
-        return True
+            return False, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return True, ((m[1, 1] / det, -m[0, 1] / det, 0.0), (-m[1, 0] / det, m[0, 0] / det, 0.0),
+                      (0.0, 0.0, 0.0))
     c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
     c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
     c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
     det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
     if abs(det) < 1e-3:
-        return False
+        return False, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     c10 = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
     c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
     c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
     c20 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
     c21 = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
     c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-    out[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
-    out[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
-    out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
-    return True
+    return True, ((c00 / det, c10 / det, c20 / det), (c01 / det, c11 / det, c21 / det),
+                  (c02 / det, c12 / det, c22 / det))
 
 
 @njit(cache=True, parallel=True)
 def apply_shift(coef, max_shift, threshold, conc, grad_c, moment, grad_rho, grad_v, x, v, rho, shift):
     """delta r = -coef grad C (|delta r| <= max_shift) where conc >= threshold; carry rho and v along.
 
-    Writes shift (N, dim) m and updates x, v, rho in place.  Returns nothing; a
-    particle whose moment matrix is near singular is shifted without the carry.
+    Writes shift (N, dim) m and updates x, v, rho in place.  The carry solves
+    M grad f = sum V (f_b - f_a) grad W (M[a, c] = sum V grad_a W (x_b - x_a)_c); a
+    particle whose M is near singular is shifted without it.
     """
     n, dim = x.shape
     for i in prange(n):
-        for a in range(dim):
-            shift[i, a] = 0.0
-        if conc[i] < threshold:
-            continue
-        s2 = 0.0
-        for a in range(dim):
-            shift[i, a] = -coef * grad_c[i, a]
-            s2 += shift[i, a] * shift[i, a]
-        if s2 > max_shift * max_shift:
-            s = max_shift / math.sqrt(s2)
-            for a in range(dim):
-                shift[i, a] *= s
-        # the carry uses the moment transposed: sum V (f_b - f_a) grad W = M grad f with
-        # M[a, c] = sum V grad_a W (x_b - x_a)_c, so grad f = M^-1 (sum ...)
-        mt = np.empty((dim, dim))
-        for a in range(dim):
-            for c in range(dim):
-                mt[a, c] = moment[i, a, c]
-        gr = np.empty(dim)
-        rhs = np.empty(dim)
-        for a in range(dim):
-            rhs[a] = grad_rho[i, a]
-        if _solve(mt, rhs, dim, gr):
-            for a in range(dim):
-                rho[i] += shift[i, a] * gr[a]
-            for c in range(dim):
-                for a in range(dim):
-                    rhs[a] = grad_v[i, c, a]
-                if _solve(mt, rhs, dim, gr):
-                    for a in range(dim):
-                        v[i, c] += shift[i, a] * gr[a]
-        for a in range(dim):
-            x[i, a] += shift[i, a]
+        sx = sy = sz = 0.0
+        if conc[i] >= threshold:
+            sx = -coef * grad_c[i, 0]
+            sy = -coef * grad_c[i, 1]
+            sz = -coef * grad_c[i, 2]
+            s2 = sx * sx + sy * sy + sz * sz
+            if s2 > max_shift * max_shift:
+                s = max_shift / math.sqrt(s2)
+                sx *= s
+                sy *= s
+                sz *= s
+            ok, inv = _inverse(moment[i], dim)
+            if ok:
+                for row in range(4):                     # row 0: density, rows 1..3: velocity components
+                    if row > dim:
+                        break
+                    if row == 0:
+                        b0, b1, b2 = grad_rho[i, 0], grad_rho[i, 1], grad_rho[i, 2]
+                    else:
+                        b0, b1, b2 = grad_v[i, row - 1, 0], grad_v[i, row - 1, 1], grad_v[i, row - 1, 2]
+                    d = (sx * (inv[0][0] * b0 + inv[0][1] * b1 + inv[0][2] * b2)
+                         + sy * (inv[1][0] * b0 + inv[1][1] * b1 + inv[1][2] * b2)
+                         + sz * (inv[2][0] * b0 + inv[2][1] * b1 + inv[2][2] * b2))
+                    if row == 0:
+                        rho[i] += d
+                    else:
+                        v[i, row - 1] += d
+            x[i, 0] += sx
+            x[i, 1] += sy
+            if dim == 3:
+                x[i, 2] += sz
+        shift[i, 0] = sx
+        shift[i, 1] = sy
+        if dim == 3:
+            shift[i, 2] = sz
 
 
 @njit(cache=True, parallel=True)
@@ -168,7 +215,7 @@ def add_wall_sheets(count, normal, Gs, Zsum, conc, grad_c):
         conc[i] += Zsum[i]
         for k in range(count[i]):
             for a in range(dim):
-                grad_c[i, a] -= Gs[i, k] * normal[i, k, a]
+                grad_c[i, a] -= Gs[i, k] * normal[i, k, a]   # grad_c has 3 components in 2D too
 
 
 @register
@@ -221,10 +268,10 @@ def concentration(state):
     x, v, rho = f["position"], f["velocity"], f["density"]
     vol = f["mass"] / rho
     conc = vol * (ws * shape_w(code, 0.0))       # the particle's own share; the pair lists hold b != a
-    grad_c = np.zeros((n, dim))
-    moment = np.zeros((n, dim, dim))
-    grad_rho = np.zeros((n, dim))
-    grad_v = np.zeros((n, dim, dim))
+    grad_c = np.zeros((n, 3))
+    moment = np.zeros((n, 3, 3))
+    grad_rho = np.zeros((n, 3))
+    grad_v = np.zeros((n, 3, 3))
     concentration_sums(code, ws, fs, ih, x, v, rho, x, v, rho, vol, ctx.ff.start, ctx.ff.pairs,
                        ctx.period, True, conc, grad_c, moment, grad_rho, grad_v)
     # the walls count in the concentration; the carried gradients are the fluid's own
