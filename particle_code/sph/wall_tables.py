@@ -96,7 +96,7 @@ def _gauss(n: int):
 # ----------------------------------------------------------------- integrands
 # The table builders take the kernel functions as arguments.  numba cannot cache
 # functions typed on other functions (saving their index fails), and it need not:
-# the tables they build are cached on disk (``_cache_file``).  The lookups below
+# the tables they build are cached on disk (``_disk_cached``).  The lookups below
 # are cached as usual.
 @njit
 def _g(kind, w, dwdr, t):
@@ -358,11 +358,32 @@ def _kernel_funcs(kernel: str, dim: int):
 TABLE_VERSION = 2
 
 
-def _cache_file(kernel: str, dim: int) -> Path | None:
+def _disk_cached(name: str, compute) -> dict:
+    """The arrays ``compute()`` returns (a dict), kept as ``NUMBA_CACHE_DIR/wall_tables/name``.
+
+    Without ``NUMBA_CACHE_DIR`` (``scripts/_venv.sh`` sets it) they are computed
+    each time.  0-d entries come back as floats.  A stale or partial file is
+    recomputed; the file is written atomically, so parallel test processes never
+    read half of one.
+    """
     root = os.environ.get("NUMBA_CACHE_DIR")
-    if not root:
-        return None
-    return Path(root) / "wall_tables" / f"{kernel}_{dim}d_v{TABLE_VERSION}.npz"
+    path = Path(root) / "wall_tables" / name if root else None
+    if path is not None and path.is_file():
+        try:
+            with np.load(path) as data:
+                return {k: float(data[k]) if data[k].ndim == 0 else data[k] for k in data.files}
+        except (OSError, KeyError, ValueError):
+            pass
+    out = compute()
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez(tmp, **out)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return out
 
 
 @functools.lru_cache(maxsize=None)
@@ -373,28 +394,12 @@ def wall_tables(kernel: str, dim: int) -> WallTables:
     sets it), on disk next to the compiled kernels, since computing them takes
     several seconds on one core.
     """
-    path = _cache_file(kernel, dim)
-    if path is not None and path.is_file():
-        try:
-            with np.load(path) as data:
-                fields = {f.name: data[f.name] for f in dataclasses.fields(WallTables)
-                          if f.name not in ("kernel", "dim")}
-            scalars = {k: float(v) for k, v in fields.items() if v.ndim == 0}
-            fields.update(scalars)
-            return WallTables(kernel=kernel, dim=dim, **fields)
-        except (OSError, KeyError, ValueError):
-            pass  # a stale or partial file: recompute
-    tables = _compute_tables(kernel, dim)
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, **{f.name: getattr(tables, f.name) for f in dataclasses.fields(WallTables)
-                             if f.name not in ("kernel", "dim")})
-            os.replace(tmp, path)   # atomic: parallel test processes never read half a file
-        except OSError:
-            pass
-    return tables
+    def compute():
+        tables = _compute_tables(kernel, dim)
+        return {f.name: getattr(tables, f.name) for f in dataclasses.fields(WallTables)
+                if f.name not in ("kernel", "dim")}
+
+    return WallTables(kernel=kernel, dim=dim, **_disk_cached(f"{kernel}_{dim}d_v{TABLE_VERSION}.npz", compute))
 
 
 def _compute_tables(kernel: str, dim: int) -> WallTables:
@@ -627,32 +632,17 @@ QUADRANT_VERSION = 2
 @functools.lru_cache(maxsize=None)
 def quadrant_tables(kernel: str, dim: int) -> QuadrantTables:
     """Right-angle crease tables of ``kernel`` in ``dim`` D (computed once, cached like ``wall_tables``)."""
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    path = Path(root) / "wall_tables" / f"{kernel}_{dim}d_quadrant_v{QUADRANT_VERSION}.npz" if root else None
-    if path is not None and path.is_file():
-        try:
-            with np.load(path) as data:
-                return QuadrantTables(float(data["q0"]), float(data["dq"]), data["z"], data["g"], data["n"],
-                                      data["m11"], data["m12"], data["mtt"], float(data["support_ratio"]))
-        except (OSError, KeyError, ValueError):
-            pass
-    w, dwdr, Q = _kernel_funcs(kernel, dim)
-    xg, wg = _gauss(12 if dim == 3 else 16)
-    nq = int(round((Q - Q_MIN) / DQ_QUADRANT)) + 1
-    qs = Q_MIN + DQ_QUADRANT * np.arange(nq)
-    Zq, Gq, Nq, M12 = (np.zeros((nq, nq)) for _ in range(4))
-    _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq, M12)
-    out = QuadrantTables(Q_MIN, DQ_QUADRANT, Zq, Gq, Nq, -(qs[:, None] * Gq + Zq), M12, -Zq, Q)
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, q0=out.q0, dq=out.dq, z=Zq, g=Gq, n=Nq, m11=out.m11, m12=M12, mtt=out.mtt,
-                     support_ratio=Q)
-            os.replace(tmp, path)
-        except OSError:
-            pass
-    return out
+    def compute():
+        w, dwdr, Q = _kernel_funcs(kernel, dim)
+        xg, wg = _gauss(12 if dim == 3 else 16)
+        nq = int(round((Q - Q_MIN) / DQ_QUADRANT)) + 1
+        qs = Q_MIN + DQ_QUADRANT * np.arange(nq)
+        Zq, Gq, Nq, M12 = (np.zeros((nq, nq)) for _ in range(4))
+        _fill_quadrant(w, dwdr, dim, qs, Q, xg, wg, Zq, Gq, Nq, M12)
+        return dict(q0=Q_MIN, dq=DQ_QUADRANT, z=Zq, g=Gq, n=Nq, m11=-(qs[:, None] * Gq + Zq), m12=M12, mtt=-Zq,
+                    support_ratio=Q)
+
+    return QuadrantTables(**_disk_cached(f"{kernel}_{dim}d_quadrant_v{QUADRANT_VERSION}.npz", compute))
 
 
 @njit(cache=True, inline="always")
@@ -775,29 +765,16 @@ def lattice_quadrant_tables(kernel: str, dim: int, h_over_dp: float) -> Quadrant
     and under ``NUMBA_CACHE_DIR`` like ``quadrant_tables``.
     """
     cont = quadrant_tables(kernel, dim)
-    names = ("z", "g", "n", "m11", "m12", "mtt")
-    root = os.environ.get("NUMBA_CACHE_DIR")
+
+    def compute():
+        w, dwdr, Q = _kernel_funcs(kernel, dim)
+        qs = cont.q0 + cont.dq * np.arange(cont.z.shape[0])
+        arrs = {k: np.empty_like(cont.z) for k in ("z", "g", "n", "m11", "m12", "mtt")}
+        _fill_lattice_quadrant(w, dwdr, dim, qs, Q, 1.0 / float(h_over_dp), *arrs.values())
+        return arrs
+
     tag = f"{kernel}_{dim}d_quadrant_lattice_{h_over_dp:.12g}_v{QUADRANT_VERSION}.npz"
-    path = Path(root) / "wall_tables" / tag if root else None
-    if path is not None and path.is_file():
-        try:
-            with np.load(path) as data:
-                return dataclasses.replace(cont, **{k: data[k] for k in names})
-        except (OSError, KeyError, ValueError):
-            pass
-    w, dwdr, Q = _kernel_funcs(kernel, dim)
-    qs = cont.q0 + cont.dq * np.arange(cont.z.shape[0])
-    arrs = dict(zip(names, (np.empty_like(cont.z) for _ in names)))
-    _fill_lattice_quadrant(w, dwdr, dim, qs, Q, 1.0 / float(h_over_dp), *arrs.values())
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, **arrs)
-            os.replace(tmp, path)
-        except OSError:
-            pass
-    return dataclasses.replace(cont, **arrs)
+    return dataclasses.replace(cont, **_disk_cached(tag, compute))
 
 
 @functools.lru_cache(maxsize=None)
