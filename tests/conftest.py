@@ -30,6 +30,20 @@ def run_case(case: Path | str, out: Path, *options: str, timeout: float = 300) -
                        timeout=timeout)
 
 
+def assert_same_histories(run_a: Path, run_b: Path, names, rel: float = 1e-9) -> None:
+    """The ``timeseries.h5`` datasets ``names`` of two runs agree to ``rel`` of their range (printed)."""
+    import h5py
+    import numpy as np
+
+    with h5py.File(run_a / "timeseries.h5") as one, h5py.File(run_b / "timeseries.h5") as two:
+        for name in names:
+            a, b = one[name][()], two[name][()]
+            assert a.shape == b.shape, name
+            scale = max(np.abs(a).max(), 1e-300)
+            print(f"{name}: max |1 rank - 2 ranks| = {np.abs(a - b).max():.3g} of {scale:.3g}")
+            assert np.abs(a - b).max() <= rel * scale, name
+
+
 @pytest.fixture
 def cases_dir() -> Path:
     return CASES

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.conftest import CASES, run_case
+from tests.conftest import CASES, assert_same_histories, run_case
 
 CASE = CASES / "fsi_hydrostatic_tank.toml"
 pytestmark = pytest.mark.mpi
@@ -104,11 +104,5 @@ def test_cost_split_reported(fsi_run):
 
 def test_same_result_on_one_and_two_particle_ranks(fsi_runs):
     """The split changes only the order of the sums: histories equal to round-off (1e-9 of their range)."""
-    series = ("interface_force", "max_speed", "structure/reaction", "structure/wall_mid_displacement")
-    with h5py.File(fsi_runs[1] / "timeseries.h5") as one, h5py.File(fsi_runs[2] / "timeseries.h5") as two:
-        for name in series:
-            a, b = one[name][()], two[name][()]
-            assert a.shape == b.shape
-            scale = np.abs(a).max()
-            print(f"{name}: max |1 rank - 2 ranks| = {np.abs(a - b).max():.3g} of {scale:.3g}")
-            assert np.abs(a - b).max() <= 1e-9 * scale, name
+    assert_same_histories(fsi_runs[1], fsi_runs[2],
+                          ("interface_force", "max_speed", "structure/reaction", "structure/wall_mid_displacement"))

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.conftest import CASES, run_case
+from tests.conftest import CASES, assert_same_histories, run_case
 
 pytestmark = pytest.mark.mpi
 END = 0.4  # s
@@ -42,14 +42,10 @@ def test_two_ranks_repartitioned(runs):
 
 
 def test_probe_histories_equal(runs):
-    with h5py.File(runs[1] / "timeseries.h5") as one, h5py.File(runs[2] / "timeseries.h5") as two:
+    with h5py.File(runs[1] / "timeseries.h5") as one:
         names = list(one)
-        assert {"p_wall_foot", "right_wall_force", "kinetic_energy"} <= set(names)
-        for name in names:
-            a, b = one[name][()], two[name][()]
-            scale = max(np.abs(a).max(), 1e-300)
-            print(f"{name}: max |1 rank - 2 ranks| = {np.abs(a - b).max():.3g} of {scale:.3g}")
-            assert np.abs(a - b).max() <= 1e-9 * scale, name
+    assert {"p_wall_foot", "right_wall_force", "kinetic_energy"} <= set(names)
+    assert_same_histories(runs[1], runs[2], names)
 
 
 def test_final_particles_equal(runs):
