@@ -498,6 +498,12 @@ def lookup(q, k, q0, dq, z, g, n, dqc, k0, dk, dz, dg, dn, Q):
 
 
 @njit(cache=True, inline="always")
+def flat_weight(q, q0, dq, z):
+    """Z of the flat wall at q = d/h (the caller checks q < Q)."""
+    return _lin(z, q0, dq, q)
+
+
+@njit(cache=True, inline="always")
 def moment_lookup(q, q0, dq, mnn, mtt, Q):
     """(M_nn, M_tt) at q = d/h (flat wall; 0 beyond the support)."""
     if q >= Q:

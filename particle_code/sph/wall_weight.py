@@ -347,8 +347,8 @@ def wall_density_rate(rho, v, count, normal, wvel, Gs, drho):
 
 
 @njit(cache=True, parallel=True)
-def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, body, q0, dq, mnn, mtt, Q,
-                               overlap, oq0, odq, om11, om12, omtt, acc, force):
+def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, body, q0, dq, ztab, mnn, mtt, Q,
+                               curved_tangent, overlap, oq0, odq, om11, om12, omtt, acc, force):
     """Mirror-fluid pressure per sheet k (m/s^2); force[a, k] = m_a times sheet k's part (N).
 
         dv_a/dt += 2 (p_a/rho_a) G_k n_k + M_nn (b.n_k) n_k + M_tt (b - (b.n_k) n_k)
@@ -364,16 +364,22 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, body, q
     both half-spaces: its moment (``wall_tables.quadrant_moments``) is taken off
     once, half from each sheet.
 
-    M is flat although behind a curved wall, by parts along the axis of a
-    cylinder, M_tt = -Z(d, kappa) exactly.  Tried: with that change the coupled
-    tank's wall displacement moves from +4.7 % to +5.4 % of the FEM-alone value,
-    past its 5 % target (issue 5's note), so it waits for that diagnosis.
+    M is the flat wall's unless ``curved_tangent``: then the tangential moment
+    follows the wall's curvature, M_tt = M_tt,flat - (Z_k - Z_flat(d_k)).  By parts
+    along a tangent t, M_tt = -Z + (a surface term that vanishes where the wall's
+    normal stays normal to t), so M_tt = -Z(d, kappa) exactly along a straight
+    generator of the wall (the axis of an upright cylinder: the direction of g on its
+    side wall); across a curved direction the same correction is the first-order
+    estimate.  The flat value stays the table's (lattice sums with ``table =
+    "lattice"``), the curvature difference is the continuous one of Z.
     """
     n, dim = acc.shape
     for i in prange(n):
         s = 2.0 * p[i] / rho[i]
         for k in range(count[i]):
             mn, mt = wt.moment_lookup(dist[i, k] / h, q0, dq, mnn, mtt, Q)
+            if curved_tangent and dist[i, k] < Q * h:
+                mt -= Zs[i, k] - wt.flat_weight(dist[i, k] / h, q0, dq, ztab)
             bn = 0.0
             for d in range(dim):
                 bn += body[d] * normal[i, k, d]
@@ -592,7 +598,11 @@ class WallPressure(Effect):
     parameters = {"mirror": Choice(default="hydrostatic", choices=("hydrostatic", "particle"),
                                    doc="pressure of the mirror fluid behind the wall: the particle's own "
                                        "plus the hydrostatic rise with depth (gravity and base "
-                                       "excitation), or the particle's own only (Harada et al. 2007)")}
+                                       "excitation), or the particle's own only (Harada et al. 2007)"),
+                  "curved_tangent": Bool(default=False,
+                                         doc="the mirror's tangential moment follows the wall curvature "
+                                             "(M_tt = -Z(d, kappa) along a cylinder's axis); off: the flat "
+                                             "wall's")}
     fields = {"fluid": {"acceleration": "dim", "pressure": 1, "density": 1, "mass": 1}}
 
     def __init__(self, params, case):
@@ -621,8 +631,9 @@ class WallPressure(Effect):
         dist, normal, _, _ = _views(f, f.dim)
         force = np.zeros_like(wc.force)
         wall_pressure_acceleration(fl.h, f["pressure"], f["density"], f["mass"], wc.count, dist, normal, wc.G,
-                                   self.body_acceleration(state, t), T.q0, T.dq, T.mnn, T.mtt,
-                                   T.support_ratio, self.case["effects"]["wall_weight"]["corner_overlap"],
+                                   wc.Z, self.body_acceleration(state, t), T.q0, T.dq, T.z, T.mnn, T.mtt,
+                                   T.support_ratio, self.params["curved_tangent"],
+                                   self.case["effects"]["wall_weight"]["corner_overlap"],
                                    *state.wall_quadrant_tables.moments(), f["acceleration"], force)
         wc.force += force
         _scatter(state, wc, force)
