@@ -62,22 +62,20 @@ def test_fluid_at_rest_is_balanced_at_the_walls():
     worst = np.abs(a[near & below]).max() / G
     bulk = np.abs(a[~near & below]).max() / G
     print(f"residual |a| at the walls {worst:.3f} g, in the bulk {bulk:.3f} g")
-    # measured (h = 1.5 dp): 0.067 g worst (the box corners' second particle rows), 0.018 g in the
-    # bulk.  0.174 g before the corner quadrant was taken off as a lattice sum with its hydrostatic
-    # moments (wall_tables.lattice_quadrant_tables); 0.281 g and 0.041 g at h = 1.3 dp, whose
-    # discrete gradient moment is 0.974
+    # measured: 0.052 g worst, 0.017 g in the bulk (h = 2 dp); at h = 1.5 dp 0.067 g (the box
+    # corners' second particle rows) and 0.018 g, 0.174 g before the corner quadrant was taken off
+    # as a lattice sum with its hydrostatic moments (wall_tables.lattice_quadrant_tables); 0.281 g
+    # and 0.041 g at h = 1.3 dp, whose discrete gradient moment is 0.974
     assert worst < 0.1
 
 
 def test_hydrostatic_box():
-    # 800 particles, dp = 0.01 m, h = 1.5 dp; damped start to 0.4 s (settling_damping), undamped
-    # to 1.0 s; measured at 1.0 s.  Measured: pressure L2 0.0063 rho0 g H, max speed 5.1e-4
-    # sqrt(gH), vertical reaction on all wall vertices / weight 1.0000; on the floor vertices
-    # alone 0.9869 (the side walls carry 1.3 % of the weight: the tangential hydrostatic
-    # mirror traction M_tt b_t of wall_pressure, and the wall viscosity).
+    # 800 particles, dp = 0.01 m, h = 2 dp; damped start to 0.4 s (settling_damping), undamped
+    # to the case's end, 2.0 s (at h = 1.5 dp a lattice mode grew from 5.1e-4 sqrt(gH) at 1 s to
+    # 1.6e-3 at 2 s: the case file).
     sim = _box_sim()
     st = sim.state
-    harness.run_until(sim, 1.0)
+    harness.run_until(sim, sim.case["time"]["end"])
     sim.advance()
     f = st.fluid
     x = f["position"]
@@ -98,47 +96,67 @@ def test_hydrostatic_box():
 CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured at 0.3 s (3140 particles, ring fill, dp = 0.01 m, h = 1.5 dp): pressure L2 "
-                          "0.0070 and vertical reaction / weight 1.0002 pass, no particle outside; max speed "
-                          "5.3e-03 sqrt(gH) (target 1e-3; 8.9e-3 before shifting, the crease normals and "
-                          "the lattice quadrant).  "
-                          "What is left is a slow axisymmetric overturning cell, up the axis and down the side "
-                          "wall, that the damped start holds back and viscosity removes slowly.  Its drivers: "
-                          "the rings' uneven kernel number density, which particle shifting during the damped "
-                          "start only partly evens out (3.8e-3 at 0.5 s with a 0.4 s settle, 3.2e-3 with "
-                          "shifting throughout), and the flat M_tt of wall_pressure behind the concave wall "
-                          "(M_tt = -Z(d, kappa) exactly; that fix moves the coupled tank past its 5 % target)")
-def test_hydrostatic_cylinder_of_triangle_patches():
-    # VALIDATION.md row 1 in the upright cylinder (3D, R = H = 0.1 m, dp = 0.01 m, 3140
-    # particles in rings, 2905 wall triangles), wall weights with curvature; the rest state
-    # issue 6 rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s,
-    # with particle shifting), then 0.15 s undamped; measured at 0.3 s.  H = the depth holding the water's volume
-    # (N dp^3 / (pi R^2)).
+@pytest.fixture(scope="module")
+def cylinder_at_rest():
+    """The cylinder case run to 0.3 s: its figures, and the wall ring's mean vertical speed.
+
+    VALIDATION.md row 1 in the upright cylinder (3D, R = H = 0.1 m, dp = 0.01 m, 3140
+    particles in rings, 2905 wall triangles), wall weights with curvature; the rest state
+    issue 6 rests on.  Damped start (settling_damping, zeta ramped 400/s -> 0 over 0.15 s,
+    with particle shifting), then 0.15 s undamped; measured at 0.3 s.  H = the depth holding
+    the water's volume (N dp^3 / (pi R^2)).  The wall ring is the fluid within 2 dp of the
+    side wall; its mean vertical velocity is sampled every 5 ms over 0.2 - 0.3 s.
+    """
     sim = wcs.simulation(CYLINDER)
     st = sim.state
-    harness.run_until(sim, 0.3)
+    R = sim.case["walls"][0]["radius"]
+    ring_vz = []
+
+    def sample(s):
+        if s.state.t >= 0.2:
+            f = s.state.fluid
+            x = f["position"]
+            ring = np.hypot(x[:, 0], x[:, 1]) > R - 2 * s.state.sph.fl.dp
+            ring_vz.append(f["velocity"][ring, 2].mean())
+
+    harness.run_until(sim, 0.3, every=0.005, callback=sample)
     sim.advance()                      # one more step: this step's wall loads and pressure
     f = st.fluid
     fl = st.sph.fl
-    R = sim.case["walls"][0]["radius"]
     Hd = f.count * fl.dp ** 3 / (np.pi * R * R)
     err, vmax = wcs.hydrostatic_errors(st, Hd, 3 * fl.dp)
     x = f["position"]
     weight = f["mass"].sum() * G
-    ratio = wcs.vertical_reaction(st) / weight
-    inside = bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R) & (x[:, 2] > 0.0)))
+    out = {"err": err, "vmax": vmax, "ratio": wcs.vertical_reaction(st) / weight,
+           "inside": bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R) & (x[:, 2] > 0.0))),
+           "ring_vz": float(np.mean(ring_vz)) / np.sqrt(G * Hd)}
     print(f"wall-weight hydrostatic cylinder t = {st.t:.3f} s, N = {f.count}: pressure L2 {err:.4f} rho0 g H; "
-          f"max speed {vmax:.2e} sqrt(gH); vertical reaction / weight {ratio:.4f}")
-    assert inside
-    missed = []
-    if err >= 0.02:
-        missed.append(f"pressure L2 {err:.4f} (target 0.02)")
-    if vmax >= 1e-3:
-        missed.append(f"max speed {vmax:.2e} sqrt(gH) (target 1e-3)")
-    if abs(ratio - 1.0) >= 0.01:
-        missed.append(f"vertical reaction / weight {ratio:.4f} (target within 1 %)")
-    assert not missed, "; ".join(missed)
+          f"max speed {vmax:.2e} sqrt(gH); vertical reaction / weight {out['ratio']:.4f}; wall ring mean "
+          f"v_z {out['ring_vz']:+.1e} sqrt(gH)")
+    return out
+
+
+def test_hydrostatic_cylinder_pressure_reaction_and_wall_ring(cylinder_at_rest):
+    # Measured: pressure L2 0.0052, reaction / weight 1.0002, no particle outside; the wall
+    # ring's mean v_z -1.7e-4 sqrt(gH) with wall_pressure.curved_tangent (the case); with the
+    # flat M_tt -2.1e-3 (the ring sank and drove the overturning cell) and pressure L2 0.0070.
+    r = cylinder_at_rest
+    assert r["inside"]
+    assert r["err"] < 0.02
+    assert abs(r["ratio"] - 1.0) < 0.01
+    assert abs(r["ring_vz"]) < 5e-4
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="measured at 0.3 s (3140 particles, ring fill, dp = 0.01 m, h = 1.5 dp): max speed "
+                          "4.2e-3 sqrt(gH) (target 1e-3; 5.3e-3 with the flat M_tt, 8.9e-3 before shifting, "
+                          "the crease normals and the lattice quadrant).  A slow axisymmetric overturning "
+                          "cell, up the axis and down the side wall, 1.5e-3 rms; alpha = 0.3 "
+                          "brings it to 1.8e-3 at 0.3 s and 1.4e-3 at 0.5 s.  The 2D boxes at h = 1.5 dp "
+                          "show a slowly growing lattice mode that h = 2 dp removes (their case files); "
+                          "at h = 2 dp the cylinder (R = 5 h) is worse, 8.6e-3, at the free-surface corner")
+def test_hydrostatic_cylinder_comes_to_rest(cylinder_at_rest):
+    assert cylinder_at_rest["vmax"] < 1e-3
 
 
 def test_repulsion_alone_is_the_linear_spring(tmp_path):
