@@ -3,7 +3,8 @@
     NUMBA_NUM_THREADS=2 python scripts/bench_sph.py [--sizes 2e4 1e5 3e5] [--steps 20]
 
 Prints per run: particles (fluid + wall), neighbours per particle, time per step,
-particle-steps/s, pair interactions/s, peak memory per particle and the split
+particle-steps/s, pair interactions/s, peak memory per particle (peak resident size
+of the run's own process: each run is a fresh process) and the split
 between neighbour search, density, pressure, forces, walls and integration.
 Every size runs on all of numba's threads (NUMBA_NUM_THREADS), also below the
 one-thread threshold of small production runs (``particle_code.sph.pairs.SERIAL_BELOW``).
@@ -110,18 +111,27 @@ def run(n_target: float, kernel: str, steps: int, warm: int = 3, skin: float | N
 
 
 def main() -> None:
+    import json
+    import subprocess
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=float, nargs="+", default=[2e4, 1e5, 3e5])
     ap.add_argument("--kernels", nargs="+", default=["wendland_c2", "morris_quintic"])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--skin", type=float, default=None,
                     help="Verlet skin (fraction of the support); 0 = rebuild every step")
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)   # a single run, JSON out
     a = ap.parse_args()
+    if a.one:
+        print(json.dumps(run(a.sizes[0], a.kernels[0], a.steps, skin=a.skin)))
+        return
     print(f"{'kernel':15s} {'fluid':>8s} {'wall':>7s} {'nbr/p':>6s} {'s/step':>8s} {'p-steps/s':>10s} "
           f"{'pairs/s':>9s} {'B/part':>7s} {'builds':>6s} {'ms/build':>8s}  split ms/step")
     for kernel in a.kernels:
         for size in a.sizes:
-            r = run(size, kernel, a.steps, skin=a.skin)
+            line = [sys.executable, __file__, "--one", "--sizes", str(size), "--kernels", kernel,
+                    "--steps", str(a.steps)] + ([] if a.skin is None else ["--skin", str(a.skin)])
+            r = json.loads(subprocess.run(line, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
             sp = " ".join(f"{k}={1e3 * v:.1f}" for k, v in r["split"].items())
             print(f"{r['kernel']:15s} {r['fluid']:8d} {r['wall']:7d} {r['nbrs']:6.1f} {r['step_s']:8.4f} "
                   f"{r['pps']:10.3g} {r['pairs_s']:9.3g} {r['mem_B']:7.0f} {r['builds']:6d} "

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = ROOT / "cases"
@@ -32,3 +34,32 @@ def run_until(sim, t_end, every=None, callback=None):
         dt = sim.time_step()
         sim.advance(min(dt, t_end - sim.state.t) if t_end - sim.state.t > 1e-9 * dt else dt)
     return sim
+
+
+def zero_crossing_period(t, s):
+    """(period (s), crossing count) of an oscillating signal s(t), its mean removed: the
+    mean spacing of the upward zero crossings and that of the downward ones, averaged (an
+    error in the mean shifts the two kinds of crossing in opposite directions, so it
+    cancels); each crossing time interpolated linearly between the samples."""
+    e = s - s.mean()
+    periods, count = [], 0
+    for q in (e, -e):
+        up = np.nonzero((q[:-1] < 0) & (q[1:] >= 0))[0]
+        cross = t[up] - q[up] * (t[up + 1] - t[up]) / (q[up + 1] - q[up])
+        periods.append(np.mean(np.diff(cross)) if len(cross) > 1 else np.nan)
+        count += len(cross)
+    return float(np.mean(periods)), count
+
+
+def record_probes(sim, names, every=0.005):
+    """Run ``sim`` to its end, sampling the probes ``names``; (times, {name: samples})."""
+    probes = dict(sim.probes)
+    ts, out = [], {n: [] for n in names}
+
+    def sample(s):
+        ts.append(s.state.t)
+        for n in names:
+            out[n].append(probes[n].sample(s.state, s.state.t))
+
+    run_until(sim, sim.case["time"]["end"], every=every, callback=sample)
+    return np.array(ts), {n: np.array(v) for n, v in out.items()}

@@ -10,42 +10,14 @@ import time
 import numpy as np
 
 from tests.sph import analytic, harness
+from tests.sph.harness import record_probes, zero_crossing_period
 from tests.sph import wall_cases as wcs
-
-
-def zero_crossing_period(t, s):
-    """(period (s), crossing count) of an oscillating signal s(t), its mean removed: the
-    mean spacing of the upward zero crossings and that of the downward ones, averaged (an
-    error in the mean shifts the two kinds of crossing in opposite directions, so it
-    cancels); each crossing time interpolated linearly between the samples."""
-    e = s - s.mean()
-    periods, count = [], 0
-    for q in (e, -e):
-        up = np.nonzero((q[:-1] < 0) & (q[1:] >= 0))[0]
-        cross = t[up] - q[up] * (t[up + 1] - t[up]) / (q[up + 1] - q[up])
-        periods.append(np.mean(np.diff(cross)) if len(cross) > 1 else np.nan)
-        count += len(cross)
-    return float(np.mean(periods)), count
-
-
-def _record(sim, names, every=0.005):
-    """Run ``sim`` to its end, sampling the probes ``names``; (times, {name: samples})."""
-    probes = dict(sim.probes)
-    ts, out = [], {n: [] for n in names}
-
-    def sample(s):
-        ts.append(s.state.t)
-        for n in names:
-            out[n].append(probes[n].sample(s.state, s.state.t))
-
-    harness.run_until(sim, sim.case["time"]["end"], every=every, callback=sample)
-    return np.array(ts), {n: np.array(v) for n, v in out.items()}
 
 
 def test_first_mode_period():
     # rectangle L = 0.2 m, depth 0.1 m, L/dp = 40, particle walls
     sim = harness.simulation(harness.CASES / "sph_sloshing_rect.toml")
-    ts, eta = _record(sim, ["eta_left"])
+    ts, eta = record_probes(sim, ["eta_left"])
     free = ts > 0.8                       # after the excitation cycle
     period, crossings = zero_crossing_period(ts[free], eta["eta_left"][free])
     ref = analytic.sloshing_period(0.2, 0.1)
@@ -62,7 +34,7 @@ def test_cylinder_first_mode_period():
     # motion of the fill, cancels).  The case file lists the measured resolution study.
     start = time.perf_counter()
     sim = wcs.simulation(harness.CASES / "sph_sloshing_cylinder.toml")
-    ts, eta = _record(sim, ["eta_east", "eta_west"])
+    ts, eta = record_probes(sim, ["eta_east", "eta_west"])
     free = ts > 0.3                       # the excitation (half a cycle at T1) ends at 0.24 s
     signal = eta["eta_east"][free] - eta["eta_west"][free]
     period, crossings = zero_crossing_period(ts[free], signal)
