@@ -60,6 +60,7 @@ on the fluid to round-off (``tests/sph/test_wall_weight.py``).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numba import njit, prange
@@ -435,6 +436,7 @@ class WallContext:
         self.bins = None
         self.corner_normal = None
         self.corner_key = None
+        self.curvature_warned = False
 
     def resize(self, n, dim):
         S = MAX_SHEETS
@@ -501,6 +503,13 @@ def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, ta
         cc = mesh.corner_curvature[np.maximum(cells, 0)]            # (N, S, nv)
         k = np.where(cells >= 0, (wc.bary[:, :, :nv] * cc).sum(axis=2), 0.0)
         kmax = tables.k_max / context(state).fl.h
+        worst = float(np.abs(k).max()) if k.size else 0.0
+        if worst > kmax and not wc.curvature_warned:
+            # the curvature tables end at |kappa h| = k_max: beyond it the weights use k_max
+            warnings.warn(f"wall curvature |kappa| h reaches {worst * context(state).fl.h:.3f}, beyond the "
+                          f"curvature tables' {tables.k_max:.3f}: those sheets use {tables.k_max:.3f} (refine "
+                          f"the wall mesh or use a smaller h)", RuntimeWarning, stacklevel=2)
+            wc.curvature_warned = True
         kap[:] = np.clip(k, -kmax, kmax)
     else:
         kap[:] = 0.0

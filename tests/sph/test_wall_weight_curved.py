@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import types
+import warnings
 
 import numpy as np
 
@@ -137,3 +138,24 @@ def test_cylinder_wall_volume_3d():
     assert abs(kap.mean() * R - 0.5) < 0.01
     assert np.abs(err_on).max() < CURVED_TOL["3d"]
     assert np.abs(err_on).max() < 0.4 * np.abs(err_off).max()
+
+
+def test_curvature_beyond_the_tables_warns():
+    # A circle of R = 2 h (kappa h = 0.5) is sharper than the curvature tables reach
+    # (k_max = 0.45 for Wendland C2): the sheets use k_max, and the run says so once.
+    import pytest
+
+    from particle_code.walls import shapes
+
+    h, dp = 0.1, 0.05
+    R = 2 * h
+    x, _ = _rings_2d(R, dp, 2)
+    st = _state(x, shapes.circle([0.0, 0.0], R, dp / 2), h, dp, "wendland_c2")
+    T = ww.weight_tables(st, "lattice")
+    with pytest.warns(RuntimeWarning, match="beyond the curvature tables"):
+        ww.update_sheets(st, KERNELS["wendland_c2"].support(h), math.radians(45.0), True, T, False)
+    kap = st.fluid["wall_curvature"][st.wall_sph.count > 0, 0]
+    assert np.allclose(kap * h, T.k_max)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # once per run, not every step
+        ww.update_sheets(st, KERNELS["wendland_c2"].support(h), math.radians(45.0), True, T, False)
