@@ -162,6 +162,7 @@ def run_one(builder) -> dict:
 
 def plot(rows: list[dict], path: Path) -> None:
     import matplotlib
+    import matplotlib.ticker
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -179,6 +180,7 @@ def plot(rows: list[dict], path: Path) -> None:
             for r in sel:
                 ax.annotate(r["resolution"], (r["wall_s"], max(r[key], 1e-6)), fontsize=7,
                             textcoords="offset points", xytext=(3, 3))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())   # decades only: short time ranges crowd
         ax.axhline(target, color="k", lw=0.8, ls="--")
         ax.set_title(title)
         ax.set_xlabel("wall time (s)")
