@@ -62,7 +62,7 @@ def kernel_overrides(method: str) -> list[str]:
 
 
 def channel(which: str, method: str, n_across: int):
-    """([case file, overrides], sampler or None, error of the final state) of Poiseuille or Couette flow."""
+    """([case file, overrides], probes to record, error(sim, recorded)) of Poiseuille or Couette flow."""
     L = CHANNEL_L
     dp = L / n_across
     length, plate = 16 * dp, 4 * dp           # 16 dp: 3 cut-offs of the widest support (4.4 dp with the skin)
@@ -72,7 +72,7 @@ def channel(which: str, method: str, n_across: int):
         f"effects.particle_walls.regions[0].max=[{length}, 0.0]",
         f"effects.particle_walls.regions[1].max=[{length}, {L + plate}]"]
 
-    def error(sim):
+    def error(sim, _):
         f = sim.state.fluid
         y, u, t = f["position"][:, 1], f["velocity"][:, 0], sim.state.t
         if which == "poiseuille":
@@ -81,7 +81,7 @@ def channel(which: str, method: str, n_across: int):
             ref, scale = analytic.couette(y, t, COUETTE_V0, CHANNEL_NU, L), COUETTE_V0
         return float(np.abs(u - ref).max() / scale), {}
 
-    return [harness.CASES / f"sph_{which}.toml", sets], None, error
+    return [harness.CASES / f"sph_{which}.toml", sets], [], error
 
 
 def hydrostatic(method: str, dp: float):
@@ -94,31 +94,24 @@ def hydrostatic(method: str, dp: float):
         path = harness.CASES / "sph_ww_hydrostatic_box.toml"
         sets.append(f"walls[0].spacing={dp}")
 
-    def error(sim):
+    def error(sim, _):
         err, vmax = wall_cases.hydrostatic_errors(sim.state, H, 3 * dp)
         return err, {"max_speed_sqrt_gH": vmax}
 
-    return [path, sets], None, error
+    return [path, sets], [], error
 
 
 def sloshing(method: str, n_along: int):
     """The 2D tank (L = 0.2 m, depth 0.1 m) after one cycle of base excitation, period of the free mode."""
     dp = 0.2 / n_along
     sets = kernel_overrides(method) + [f"fluid.spacing={dp}"]
-    samples = {"t": [], "eta": []}
-
-    def sample(sim):
-        probe = dict(sim.probes)["eta_left"]
-        samples["t"].append(sim.state.t)
-        samples["eta"].append(probe.sample(sim.state, sim.state.t))
-
-    def error(sim):
-        t, eta = np.array(samples["t"]), np.array(samples["eta"])
+    def error(sim, recorded):
+        t, eta = recorded[0], recorded[1]["eta_left"]
         free = t > 0.8                      # the excitation cycle ends at 0.53 s
         period, crossings = harness.zero_crossing_period(t[free], eta[free])
         return abs(period / analytic.sloshing_period(0.2, 0.1) - 1), {"period_s": period, "crossings": crossings}
 
-    return [harness.CASES / "sph_sloshing_rect.toml", sets], sample, error
+    return [harness.CASES / "sph_sloshing_rect.toml", sets], ["eta_left"], error
 
 
 def plan(cases: list[str], quick: bool) -> list[tuple]:
@@ -144,16 +137,15 @@ def plan(cases: list[str], quick: bool) -> list[tuple]:
 def run_one(builder) -> dict:
     from particle_code.program import Simulation
 
-    (path, sets), sample, error = builder()
+    (path, sets), probes, error = builder()
     sim = Simulation(harness.load(path, sets))
-    end = sim.case["time"]["end"]
     sim.advance(sim.time_step())    # untimed: loads the kernels from numba's cache, builds the wall tables
     first = sim.state.steps
     start = time.perf_counter()
-    harness.run_until(sim, end, every=0.005 if sample else None, callback=sample)
+    recorded = harness.record_probes(sim, probes)      # runs to the case's end
     wall = time.perf_counter() - start
     st = sim.state
-    err, extra = error(sim)
+    err, extra = error(sim, recorded)
     n_wall = st.boundary.count if getattr(st, "boundary", None) is not None else 0
     return {"fluid": st.fluid.count, "wall_particles": n_wall, "steps": st.steps, "wall_s": wall,
             "us_per_particle_step": 1e6 * wall / ((st.steps - first) * (st.fluid.count + n_wall)),
