@@ -502,11 +502,11 @@ def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, ta
         cells = wc.cell
         cc = mesh.corner_curvature[np.maximum(cells, 0)]            # (N, S, nv)
         k = np.where(cells >= 0, (wc.bary[:, :, :nv] * cc).sum(axis=2), 0.0)
-        kmax = tables.k_max / context(state).fl.h
-        worst = float(np.abs(k).max()) if k.size else 0.0
-        if worst > kmax and not wc.curvature_warned:
+        h = context(state).fl.h
+        kmax = tables.k_max / h
+        if not wc.curvature_warned and k.size and np.abs(k).max() > kmax:
             # the curvature tables end at |kappa h| = k_max: beyond it the weights use k_max
-            warnings.warn(f"wall curvature |kappa| h reaches {worst * context(state).fl.h:.3f}, beyond the "
+            warnings.warn(f"wall curvature |kappa| h reaches {np.abs(k).max() * h:.3f}, beyond the "
                           f"curvature tables' {tables.k_max:.3f}: those sheets use {tables.k_max:.3f} (refine "
                           f"the wall mesh or use a smaller h)", RuntimeWarning, stacklevel=2)
             wc.curvature_warned = True
