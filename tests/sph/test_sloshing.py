@@ -10,16 +10,15 @@ import time
 import numpy as np
 
 from tests.sph import analytic, harness
-from tests.sph.harness import record_probes, zero_crossing_period
 from tests.sph import wall_cases as wcs
 
 
 def test_first_mode_period():
     # rectangle L = 0.2 m, depth 0.1 m, L/dp = 40, particle walls
     sim = harness.simulation(harness.CASES / "sph_sloshing_rect.toml")
-    ts, eta = record_probes(sim, ["eta_left"])
+    ts, eta = harness.record_probes(sim, ["eta_left"])
     free = ts > 0.8                       # after the excitation cycle
-    period, crossings = zero_crossing_period(ts[free], eta["eta_left"][free])
+    period, crossings = harness.zero_crossing_period(ts[free], eta["eta_left"][free])
     ref = analytic.sloshing_period(0.2, 0.1)
     print(f"sloshing: T = {period:.4f} s vs {ref:.4f} s ({(period / ref - 1) * 100:+.2f} %), "
           f"{crossings} crossings, {sim.state.fluid.count} particles")
@@ -34,10 +33,10 @@ def test_cylinder_first_mode_period():
     # motion of the fill, cancels).  The case file lists the measured resolution study.
     start = time.perf_counter()
     sim = wcs.simulation(harness.CASES / "sph_sloshing_cylinder.toml")
-    ts, eta = record_probes(sim, ["eta_east", "eta_west"])
+    ts, eta = harness.record_probes(sim, ["eta_east", "eta_west"])
     free = ts > 0.3                       # the excitation (half a cycle at T1) ends at 0.24 s
     signal = eta["eta_east"][free] - eta["eta_west"][free]
-    period, crossings = zero_crossing_period(ts[free], signal)
+    period, crossings = harness.zero_crossing_period(ts[free], signal)
     ref = analytic.cylinder_sloshing_period(0.1, 0.1)
     print(f"cylinder sloshing: T = {period:.4f} s vs {ref:.4f} s ({(period / ref - 1) * 100:+.2f} %), "
           f"{crossings} crossings, largest amplitude at the gauges {np.ptp(signal) / 4 * 1e3:.1f} mm, "
