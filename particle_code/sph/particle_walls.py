@@ -15,7 +15,11 @@ Regions (``[[effects.particle_walls.regions]]``, ``shape``):
 
 - ``"container"``: the walls around the inner box [min, max] (the fluid side),
   ``layers`` thick, open at the top unless ``open_top = false``;
-- ``"block"``: a solid block [min, max] filled with wall particles (plates).
+- ``"block"``: a solid block [min, max] filled with wall particles (plates);
+- ``"cylinder"`` (3D): the walls around an upright cylinder (``base_center``,
+  ``radius``, ``height``), ``layers`` rings outside its side at R + (j + 1/2) dp
+  and a ring-filled slab under its base (and over its top unless ``open_top``),
+  the images of the fluid's ring fill (``setup.cylinder_rings``) across the wall.
 
 Each region may move with a constant ``velocity`` (m/s); positions wrap on
 periodic axes.  a_w = 0 (constant velocity); gravity from ``[effects.gravity]``.
@@ -29,19 +33,23 @@ import numpy as np
 from numba import njit, prange
 
 from scene.effects import Effect, register
-from scene.schema import Bool, Int, SectionList, Vector
+from scene.schema import Bool, Float, Int, SectionList, Vector
 
 from ..fields import ParticleSet
 from .neighbour_search import context
 from .kernels import shape_w
 from .pairs import kernel_args, separation
-from .setup import lattice
+from .setup import cylinder_rings, lattice
 
 _REGIONS = {
     "container": {"min": Vector(length="dim", unit="m", doc="inner lower corner (fluid side)"),
                   "max": Vector(length="dim", unit="m", doc="inner upper corner"),
                   "open_top": Bool(default=True, doc="no wall above the inner box")},
     "block": {"min": Vector(length="dim", unit="m"), "max": Vector(length="dim", unit="m")},
+    "cylinder": {"base_center": Vector(length=3, unit="m", doc="centre of the inner base (fluid side)"),
+                 "radius": Float(positive=True, unit="m", doc="inner radius"),
+                 "height": Float(positive=True, unit="m", doc="height of the side wall"),
+                 "open_top": Bool(default=True, doc="no wall above the cylinder")},
 }
 
 
@@ -85,6 +93,8 @@ def extrapolate(code, wscale, inv_h, xw, vw, xf, vf, pf, rhof, start, pairs, per
 
 def region_particles(region: dict, layers: int, dp: float, dim: int) -> np.ndarray:
     """Wall-particle positions (m) of one region, on the lattice of spacing dp."""
+    if region["shape"] == "cylinder":
+        return cylinder_particles(region, layers, dp, dim)
     lo, hi = np.asarray(region["min"], float), np.asarray(region["max"], float)
     if region["shape"] == "block":
         return lattice(lo, hi, dp)
@@ -94,6 +104,25 @@ def region_particles(region: dict, layers: int, dp: float, dim: int) -> np.ndarr
     pts = lattice(outer_lo, outer_hi, dp)
     inside = np.all((pts > lo) & (pts < hi), axis=1)
     return pts[~inside]
+
+
+def cylinder_particles(region: dict, layers: int, dp: float, dim: int) -> np.ndarray:
+    """Wall particles (m) around an upright cylinder: side rings and base (and roof) slabs."""
+    if dim != 3:
+        raise ValueError(f"particle_walls: a cylinder region needs a 3D case (dimension = {dim})")
+    base = np.asarray(region["base_center"], float)
+    R, height, t = region["radius"], region["height"], layers * dp
+    parts = [cylinder_rings(base - np.array([0.0, 0.0, t]), R + t, t, dp)]
+    if not region["open_top"]:
+        parts.append(cylinder_rings(base + np.array([0.0, 0.0, height]), R + t, t, dp))
+    for k in range(int(np.floor(height / dp + 1e-9))):
+        z = base[2] + (k + 0.5) * dp
+        for j in range(layers):
+            r = R + (j + 0.5) * dp
+            n = int(round(2 * np.pi * r / dp))
+            phi = 2 * np.pi * (np.arange(n) + 0.5 * (k % 2)) / n
+            parts.append(np.column_stack([base[0] + r * np.cos(phi), base[1] + r * np.sin(phi), np.full(n, z)]))
+    return np.concatenate(parts)
 
 
 class WallParticles:

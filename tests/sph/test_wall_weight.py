@@ -69,21 +69,27 @@ def test_fluid_at_rest_is_balanced_at_the_walls():
     assert worst < 0.1
 
 
+def _run_to_rest(sim, depth):
+    """Run a case to its end, plus one step for that step's loads: (pressure L2 / (rho0 g H),
+    max speed / sqrt(g H), vertical reaction / weight) there."""
+    st = sim.state
+    harness.run_until(sim, sim.case["time"]["end"])
+    sim.advance()
+    err, vmax = wcs.hydrostatic_errors(st, depth, 3 * 0.01)
+    return err, vmax, wcs.vertical_reaction(st) / (st.fluid["mass"].sum() * G)
+
+
 def test_hydrostatic_box():
     # 800 particles, dp = 0.01 m, h = 2 dp; damped start to 0.4 s (settling_damping), undamped
     # to the case's end, 2.0 s (at h = 1.5 dp a lattice mode grew from 5.1e-4 sqrt(gH) at 1 s to
     # 1.6e-3 at 2 s: the case file).
     sim = _box_sim()
     st = sim.state
-    harness.run_until(sim, sim.case["time"]["end"])
-    sim.advance()
+    err, vmax, total = _run_to_rest(sim, H)
     f = st.fluid
     x = f["position"]
-    err, vmax = wcs.hydrostatic_errors(st, H, 3 * 0.01)
-    weight = f["mass"].sum() * G
     floor = np.abs(st.walls.vertices[:, 1]) < 1e-12
-    f_floor = -st.wall_loads.force[floor, 1].sum() / weight
-    total = wcs.vertical_reaction(st) / weight
+    f_floor = -st.wall_loads.force[floor, 1].sum() / (f["mass"].sum() * G)
     inside = bool(np.all((x[:, 0] > 0) & (x[:, 0] < W) & (x[:, 1] > 0)))
     print(f"wall-weight hydrostatic box t = {st.t:.3f} s: pressure L2 {err:.4f} rho0 g H; max speed "
           f"{vmax:.2e} sqrt(gH); vertical reaction / weight {total:.4f} (floor alone {f_floor:.4f})")
@@ -91,6 +97,24 @@ def test_hydrostatic_box():
     assert err < 0.02
     assert vmax < 1e-3
     assert abs(total - 1.0) < 0.01
+
+
+def test_hydrostatic_box_3d():
+    # The cylinder's control case: 3D box of flat triangle patches, the cylinder's numerics
+    # (h = 1.5 dp, damped start to 0.15 s), a cubic-lattice fill; 1000 particles to 0.5 s.
+    # Measured: pressure L2 0.0057, max speed 4.1e-4 sqrt(gH), reaction / weight 1.00001.
+    sim = wcs.simulation(harness.CASES / "sph_ww_hydrostatic_box_3d.toml")
+    st = sim.state
+    H3, W3 = 0.1, 0.1
+    err, vmax, ratio = _run_to_rest(sim, H3)
+    x = st.fluid["position"]
+    inside = bool(np.all((x[:, :2] > 0) & (x[:, :2] < W3)) and np.all(x[:, 2] > 0))
+    print(f"wall-weight 3D box t = {st.t:.3f} s: pressure L2 {err:.4f} rho0 g H; max speed {vmax:.2e} sqrt(gH); "
+          f"vertical reaction / weight {ratio:.5f}")
+    assert inside
+    assert err < 0.02
+    assert vmax < 1e-3
+    assert abs(ratio - 1.0) < 0.01
 
 
 CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
@@ -152,9 +176,10 @@ def test_hydrostatic_cylinder_pressure_reaction_and_wall_ring(cylinder_at_rest):
                           "4.2e-3 sqrt(gH) (target 1e-3; 5.3e-3 with the flat M_tt, 8.9e-3 before shifting, "
                           "the crease normals and the lattice quadrant).  A slow axisymmetric overturning "
                           "cell, up the axis and down the side wall, 1.5e-3 rms; alpha = 0.3 "
-                          "brings it to 1.8e-3 at 0.3 s and 1.4e-3 at 0.5 s.  The 2D boxes at h = 1.5 dp "
-                          "show a slowly growing lattice mode that h = 2 dp removes (their case files); "
-                          "at h = 2 dp the cylinder (R = 5 h) is worse, 8.6e-3, at the free-surface corner")
+                          "brings it to 1.8e-3 at 0.3 s and 1.4e-3 at 0.5 s.  The ring fill's: particle "
+                          "walls give 4.9e-3 (tests/sph/test_hydrostatic.py), the 3D box of triangle "
+                          "patches rests at 4.1e-4 with a lattice fill and moves at 4.8e-3 with a "
+                          "jittered one (scripts/study_rest_state.py)")
 def test_hydrostatic_cylinder_comes_to_rest(cylinder_at_rest):
     assert cylinder_at_rest["vmax"] < 1e-3
 
