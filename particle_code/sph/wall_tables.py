@@ -8,11 +8,11 @@ particle to the wall, integrated once.  Here the integrals are *continuous*
 (no wall-particle lattice), so they do not depend on dp; with the support
 radius ``Q h`` and q = d/h they are functions of q alone, per kernel and
 dimension (``Omega`` is the region behind the wall, y the integration point,
-r = |x - y|, eta^2 = 0.01 h^2 as in the Morris viscous term)::
+r = |x - y|; N is the Morris viscous sum, (x . grad W) / r^2 = W'/r)::
 
     Z(d)  = int_Omega W(r) dV                                 dimensionless
     G(d)  = -dZ/dd = int_{wall surface} W(r) dA  (>= 0)       1/m   (grad Z = -G n)
-    N(d)  = int_Omega -r W'(r) / (r^2 + eta^2) dV  (>= 0)     1/m^2
+    N(d)  = int_Omega -W'(r) / r dV  (>= 0)                   1/m^2
 
 Z is the wall's share of the kernel's unit integral, so the wall density is
 ``rho_w Z`` (the continuous form of sum_wall m_j W_ij with wall mass density
@@ -69,8 +69,9 @@ from numba import njit
 
 from .kernels import KERNELS
 
-# Morris et al. (1997) regularisation of the viscous term: r^2 + 0.01 h^2.
-ETA2 = 0.01
+# The Morris viscous term's (x . grad W) / r^2 is F = W'(r)/r, finite at r = 0 for every kernel
+# here, so it is used without Morris et al.'s (1997) regularisation r^2 + 0.01 h^2
+# (laminar_viscosity.py says what that cost).
 
 # Table ranges in q = d/h: from Q_MIN (penetrated particles, one h behind the
 # wall) to the support; beyond Q_MIN the values are held (a particle that deep is
@@ -102,16 +103,24 @@ def _gauss(n: int):
 def _g(kind, w, dwdr, t):
     """The radial integrand at distance t (h = 1).
 
-    0 -> W(t); 1 -> -t W'(t)/(t^2 + eta^2) (Morris Laplacian); 2 -> W'(t)/t and
+    0 -> W(t); 1 -> -W'(t)/t (Morris Laplacian); 2 -> W'(t)/t and
     3 -> t W'(t) (the moment tensor of the hydrostatic mirror pressure).
     """
     if kind == 0:
         return w(t, 1.0)
     if kind == 1:
-        return -t * dwdr(t, 1.0) / (t * t + ETA2)
+        return -_fac(dwdr, t)
     if kind == 2:
-        return dwdr(t, 1.0) / t if t > 0.0 else 0.0
+        return _fac(dwdr, t)
     return t * dwdr(t, 1.0)
+
+
+@njit
+def _fac(dwdr, t):
+    """W'(t)/t (h = 1), with its limit W''(0) at t = 0."""
+    if t < 1e-9:
+        t = 1e-9
+    return dwdr(t, 1.0) / t
 
 
 @njit(cache=True)
@@ -327,7 +336,7 @@ class WallTables:
     dz: np.ndarray
     dg: np.ndarray
     dn: np.ndarray
-    n_full: float        # int over all space of -r W'/(r^2+eta^2) (h = 1)
+    n_full: float        # int over all space of -W'(r)/r (h = 1)
     mnn: np.ndarray      # flat: int_Omega (W'/r) e_n^2 dV  (dimensionless, -1/2 at d = 0)
     mtt: np.ndarray      # flat: int_Omega (W'/r) e_t^2 dV per tangent axis
 
@@ -355,7 +364,7 @@ def _kernel_funcs(kernel: str, dim: int):
 
 
 # Bump when the integrals or grids change: the on-disk cache is keyed by it.
-TABLE_VERSION = 2
+TABLE_VERSION = 3
 
 
 def _disk_cached(name: str, compute) -> dict:
@@ -632,7 +641,7 @@ class QuadrantTables:
 
 
 DQ_QUADRANT = 0.025
-QUADRANT_VERSION = 2
+QUADRANT_VERSION = 3
 
 
 @functools.lru_cache(maxsize=None)
@@ -675,7 +684,7 @@ def _fill_lattice(w, dwdr, dim, qs, Q, a, z, g, n, mnn, mtt):
     """Sums over wall particles at depth (j + 1/2) a behind the wall, tangentially aligned with x.
 
     h = 1, a = dp/h.  Per d: Z = a^dim sum W, G = -a^dim sum (W'/r) e_n,
-    N = a^dim sum -r W'/(r^2 + eta^2), M_nn = a^dim sum (W'/r) e_n^2,
+    N = a^dim sum -W'/r, M_nn = a^dim sum (W'/r) e_n^2,
     M_tt = a^dim sum (W'/r) e_t^2 (mean over the tangent axes).
     """
     nl = int(math.ceil(Q / a)) + 2
@@ -698,10 +707,10 @@ def _fill_lattice(w, dwdr, dim, qs, Q, a, z, g, n, mnn, mtt):
                         continue
                     r = math.sqrt(r2)
                     wv = w(r, 1.0)
-                    f = dwdr(r, 1.0) / r if r > 0.0 else 0.0
+                    f = _fac(dwdr, r)
                     sz += wv
                     sg -= f * en
-                    sn += -r * r * f / (r2 + ETA2)
+                    sn -= f
                     smn += f * en * en
                     smt += f * (tx * tx + ty * ty) / (dim - 1)
         z[p] = sz * vol
@@ -745,10 +754,10 @@ def _fill_lattice_quadrant(w, dwdr, dim, qs, Q, a, z, g, n, m11, m12, mtt):
                     if r2 >= Q * Q:
                         continue
                     r = math.sqrt(r2)
-                    f = dwdr(r, 1.0) / r if r > 0.0 else 0.0
+                    f = _fac(dwdr, r)
                     sz += w(r, 1.0)
                     sg -= f * s1
-                    sn += -r2 * f / (r2 + ETA2)
+                    sn -= f
                     s11 += f * s1 * s1
                     s12 += f * s1 * s2
                     stt += f * t * t

@@ -19,7 +19,7 @@ The wall region behind each sheet is filled, in the continuous sense, with
 "mirror" fluid of the particle's own density rho_a, pressure p_a and the wall
 velocity (Harada et al. 2007 sec. 3; Mitsume et al. 2015, Comput. Part. Mech.
 2:73, for polygon walls).  With the tabulated integrals of ``wall_tables``
-(Z, G = |grad Z| = int_wall W dA, N = int_Omega -r W'/(r^2 + eta^2) dV, functions of
+(Z, G = |grad Z| = int_wall W dA, N = int_Omega -W'(r)/r dV, functions of
 d/h and kappa h) the sums over that mirror fluid become, per sheet k,
 
     drho_a/dt += -rho_a G_k (v_a - v_w,k) . n_k                    kg/(m^3 s)

@@ -69,7 +69,7 @@ def test_table_interpolation(tables):
 
 
 def _lattice_wall_sums(kernel, dim, h_over_dp, d_over_dp, n_offsets=4):
-    """dp^dim sum W, sum dW/dn and sum -r W'/(r^2+eta^2) over wall particles behind y = 0 (h = 1).
+    """dp^dim sum W, sum dW/dn and sum -W'/r over wall particles behind y = 0 (h = 1).
 
     Wall particles at depth (j + 1/2) dp, tangential lattice shifted by n_offsets
     offsets per axis (averaged: the tangential sum of a periodic lattice then
@@ -102,7 +102,7 @@ def _lattice_wall_sums(kernel, dim, h_over_dp, d_over_dp, n_offsets=4):
             en = (rel[-1] - pts[:, -1])[np.linalg.norm(e, axis=1) < Q]
             W = np.array([w(float(x), h) for x in r])
             Wd = np.array([dwdr(float(x), h) for x in r])
-            sums += [W.sum(), (Wd * en / r).sum(), (-r * Wd / (r * r + wt.ETA2)).sum()]
+            sums += [W.sum(), (Wd * en / r).sum(), (-Wd / r).sum()]
     return sums * dp ** dim / (len(offs) ** (dim - 1))
 
 
