@@ -67,19 +67,23 @@ def simulation(name: str, end: float, jitter: float, tmp: Path):
     sim = Simulation.from_file(path, [f"time.end={end}"])
     if jittered:
         f, dp = sim.state.fluid, sim.state.sph.fl.dp
+        region = sim.case["fluid"]["regions"][0]
         x = f["position"]
         x += np.random.default_rng(3).uniform(-jitter, jitter, x.shape) * dp
-        lo, hi = 0.2 * dp, 0.1 - 0.2 * dp                 # the box is 0.1 m wide: stay off its walls
-        x[:, :2] = np.clip(x[:, :2], lo, hi)
-        x[:, 2] = np.maximum(x[:, 2], lo)
+        lo, hi = np.asarray(region["min"]) + 0.2 * dp, np.asarray(region["max"]) - 0.2 * dp   # off the walls
+        x[:, :2] = np.clip(x[:, :2], lo[:2], hi[:2])
+        x[:, 2] = np.maximum(x[:, 2], lo[2])
     return sim
 
 
-def depth(state, shape: str) -> float:
-    """The depth (m) holding the water's volume N dp^3 in the box (0.1 x 0.1 m) or cylinder (R = 0.1 m)."""
-    dp = state.sph.fl.dp
-    area = 0.01 if shape == "box" else math.pi * 0.01
-    return state.fluid.count * dp ** 3 / area
+def depth(sim) -> float:
+    """The depth (m) holding the water's volume N dp^3 over the plan area of the fill (box or cylinder)."""
+    region = sim.case["fluid"]["regions"][0]
+    if region["shape"] == "cylinder":
+        area = math.pi * region["radius"] ** 2
+    else:
+        area = float(np.prod(np.subtract(region["max"], region["min"])[:2]))
+    return sim.state.fluid.count * sim.state.sph.fl.dp ** 3 / area
 
 
 def run_one(name: str, end: float, jitter: float, tmp: Path) -> dict:
@@ -95,7 +99,7 @@ def run_one(name: str, end: float, jitter: float, tmp: Path) -> dict:
     harness.run_until(sim, end, every=0.01, callback=sample)
     sim.advance()                                   # this step's pressure at the end time
     wall = time.perf_counter() - start
-    H = depth(st, name.split(",")[0])
+    H = depth(sim)
     err, vmax = wall_cases.hydrostatic_errors(st, H, 3 * st.sph.fl.dp)
     v = np.linalg.norm(st.fluid["velocity"], axis=1)
     scale = math.sqrt(G * H)

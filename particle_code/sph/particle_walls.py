@@ -39,7 +39,7 @@ from ..fields import ParticleSet
 from .neighbour_search import context
 from .kernels import shape_w
 from .pairs import kernel_args, separation
-from .setup import cylinder_rings, lattice
+from .setup import cylinder_rings, lattice, ring
 
 _REGIONS = {
     "container": {"min": Vector(length="dim", unit="m", doc="inner lower corner (fluid side)"),
@@ -115,13 +115,8 @@ def cylinder_particles(region: dict, layers: int, dp: float, dim: int) -> np.nda
     parts = [cylinder_rings(base - np.array([0.0, 0.0, t]), R + t, t, dp)]
     if not region["open_top"]:
         parts.append(cylinder_rings(base + np.array([0.0, 0.0, height]), R + t, t, dp))
-    for k in range(int(np.floor(height / dp + 1e-9))):
-        z = base[2] + (k + 0.5) * dp
-        for j in range(layers):
-            r = R + (j + 0.5) * dp
-            n = int(round(2 * np.pi * r / dp))
-            phi = 2 * np.pi * (np.arange(n) + 0.5 * (k % 2)) / n
-            parts.append(np.column_stack([base[0] + r * np.cos(phi), base[1] + r * np.sin(phi), np.full(n, z)]))
+    parts += [ring(base, R + (j + 0.5) * dp, k, dp) for k in range(int(np.floor(height / dp + 1e-9)))
+              for j in range(layers)]
     return np.concatenate(parts)
 
 

@@ -44,15 +44,17 @@ def cylinder_rings(base: np.ndarray, radius: float, height: float, dp: float) ->
     """
     layers = int(np.floor(height / dp + 1e-9))
     rings = int(np.floor(radius / dp + 1e-9))
-    pts = []
-    for k in range(layers):
-        z = base[2] + (k + 0.5) * dp
-        for j in range(rings):
-            r = radius - (j + 0.5) * dp
-            n = max(1, int(round(2 * np.pi * r / dp)))
-            phi = 2 * np.pi * (np.arange(n) + 0.5 * (k % 2)) / n
-            pts.append(np.column_stack([base[0] + r * np.cos(phi), base[1] + r * np.sin(phi), np.full(n, z)]))
+    pts = [ring(base, radius - (j + 0.5) * dp, k, dp) for k in range(layers) for j in range(rings)]
     return np.concatenate(pts) if pts else np.zeros((0, 3))
+
+
+def ring(base: np.ndarray, r: float, layer: int, dp: float) -> np.ndarray:
+    """round(2 pi r / dp) points (m) on the circle of radius r about the axis through ``base``,
+    at height base_z + (layer + 1/2) dp, odd layers turned by half a step, (n, 3)."""
+    n = max(1, int(round(2 * np.pi * r / dp)))
+    phi = 2 * np.pi * (np.arange(n) + 0.5 * (layer % 2)) / n
+    return np.column_stack([base[0] + r * np.cos(phi), base[1] + r * np.sin(phi),
+                            np.full(n, base[2] + (layer + 0.5) * dp)])
 
 
 def region_top(region: dict) -> float:
