@@ -76,16 +76,6 @@ def simulation(name: str, end: float, jitter: float, tmp: Path):
     return sim
 
 
-def depth(sim) -> float:
-    """The depth (m) holding the water's volume N dp^3 over the plan area of the fill (box or cylinder)."""
-    region = sim.case["fluid"]["regions"][0]
-    if region["shape"] == "cylinder":
-        area = math.pi * region["radius"] ** 2
-    else:
-        area = float(np.prod(np.subtract(region["max"], region["min"])[:2]))
-    return sim.state.fluid.count * sim.state.sph.fl.dp ** 3 / area
-
-
 def run_one(name: str, end: float, jitter: float, tmp: Path) -> dict:
     sim = simulation(name, end, jitter, tmp)
     st = sim.state
@@ -99,7 +89,7 @@ def run_one(name: str, end: float, jitter: float, tmp: Path) -> dict:
     harness.run_until(sim, end, every=0.01, callback=sample)
     sim.advance()                                   # this step's pressure at the end time
     wall = time.perf_counter() - start
-    H = depth(sim)
+    H = wall_cases.fill_depth(sim)
     err, vmax = wall_cases.hydrostatic_errors(st, H, 3 * st.sph.fl.dp)
     v = np.linalg.norm(st.fluid["velocity"], axis=1)
     scale = math.sqrt(G * H)

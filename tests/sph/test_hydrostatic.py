@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.sph import harness
+from tests.sph import wall_cases as wcs
 
 H, W, G, RHO0, DP = 0.2, 0.4, 9.81, 1000.0, 0.01
 
@@ -70,11 +71,8 @@ def particle_wall_cylinder():
     sim = harness.simulation(CYLINDER)
     harness.run_until(sim, sim.case["time"]["end"])
     f = sim.state.fluid
-    x, p = f["position"], f["pressure"]
-    Hd = f.count * DP ** 3 / (np.pi * R_TANK ** 2)
-    deep = x[:, 2] < Hd - 3 * DP
-    err = np.sqrt(np.mean((p[deep] - RHO0 * G * (Hd - x[deep, 2])) ** 2)) / (RHO0 * G * Hd)
-    vmax = np.linalg.norm(f["velocity"], axis=1).max() / np.sqrt(G * Hd)
+    x = f["position"]
+    err, vmax = wcs.hydrostatic_errors(sim.state, wcs.fill_depth(sim), 3 * DP)
     inside = bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R_TANK) & (x[:, 2] > 0.0)))
     print(f"particle-wall cylinder t = {sim.state.t:.2f} s, N = {f.count}: pressure L2 {err:.4f} rho0 g H, "
           f"max speed {vmax:.2e} sqrt(gH)")

@@ -147,7 +147,7 @@ def cylinder_at_rest():
     sim.advance()                      # one more step: this step's wall loads and pressure
     f = st.fluid
     fl = st.sph.fl
-    Hd = f.count * fl.dp ** 3 / (np.pi * R * R)
+    Hd = wcs.fill_depth(sim)
     err, vmax = wcs.hydrostatic_errors(st, Hd, 3 * fl.dp)
     x = f["position"]
     weight = f["mass"].sum() * G

@@ -25,6 +25,17 @@ def vertical_reaction(state):
     return -float(state.wall_loads.force[:, -1].sum())
 
 
+def fill_depth(sim):
+    """The depth (m) holding the water's volume N dp^3 over the plan area of the case's first fill
+    region (a box or an upright cylinder): the rest depth of a column that settled."""
+    region = sim.case["fluid"]["regions"][0]
+    if region["shape"] == "cylinder":
+        area = math.pi * region["radius"] ** 2
+    else:
+        area = float(np.prod(np.subtract(region["max"], region["min"])[:2]))
+    return sim.state.fluid.count * sim.state.sph.fl.dp ** 3 / area
+
+
 def hydrostatic_errors(state, H, depth_min):
     """(pressure L2 error / (rho0 g H) over particles deeper than depth_min, max speed / sqrt(g H))."""
     f = state.fluid
