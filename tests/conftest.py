@@ -8,6 +8,12 @@ from pathlib import Path
 
 import pytest
 
+# scripts/test runs the suite on one pytest-xdist worker per core; each worker then
+# keeps to one numba thread so that workers x threads stay within the cores (set
+# before any test module imports numba, which reads it once).
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ROOT / "cases"
 SHARED = ROOT.parent / "shared"
