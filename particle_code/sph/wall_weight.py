@@ -596,6 +596,62 @@ def _scatter(state, wc, mass_force):
     scatter_reaction(mass_force, wc.count, wc.cell, wc.bary, mesh.cells, wall_loads(state).force)
 
 
+def base_motion(case):
+    """The case's base excitation (``scene.excitation.GroundMotion``), or None."""
+    base = case["effects"].get("base_excitation")
+    if base is None:
+        return None
+    from scene.excitation import GroundMotion
+    return GroundMotion(base, case["case"]["dimension"], case.get("_file"))
+
+
+def body_acceleration(fl, motion, t) -> np.ndarray:
+    """b = g - a_g(t) (m/s^2): what the hydrostatic mirror pressure rises with."""
+    b = np.array(fl.gravity, dtype=float)
+    if motion is not None:
+        b = b - motion(t)
+    return b
+
+
+def _mirror_kernel(state, p, body, curved_tangent, acc):
+    """``wall_pressure_acceleration`` on this step's sheets; returns the per-sheet forces (N)."""
+    wc = sheets(state)
+    f = state.fluid
+    fl = context(state).fl
+    T = state.wall_tables
+    dist, normal, _, _ = _views(f, f.dim)
+    force = np.zeros_like(wc.force)
+    wall_pressure_acceleration(fl.h, p, f["density"], f["mass"], wc.count, dist, normal, wc.G, wc.Z, body,
+                               T.q0, T.dq, T.z, T.mnn, T.mtt, T.support_ratio, curved_tangent,
+                               state.case["effects"]["wall_weight"]["corner_overlap"],
+                               *state.wall_quadrant_tables.moments(), acc, force)
+    return force
+
+
+def mirror_pressure(state, body, curved_tangent, acc) -> None:
+    """The mirror fluid's pressure force into ``acc`` (m/s^2) and its reaction into the wall loads."""
+    wc = sheets(state)
+    force = _mirror_kernel(state, state.fluid["pressure"], body, curved_tangent, acc)
+    wc.force += force
+    _scatter(state, wc, force)
+
+
+def mirror_moment(state, curved_tangent) -> np.ndarray:
+    """(n, dim, dim) the hydrostatic mirror's moment tensor M_w per particle (dimensionless): its
+    acceleration is M_w b, linear in b, so column d is that acceleration for b = e_d and p = 0."""
+    f = state.fluid
+    dim = f.dim
+    out = np.zeros((f.count, dim, dim))
+    p0 = np.zeros(f.count)
+    for d in range(dim):
+        e = np.zeros(dim)
+        e[d] = 1.0
+        col = np.zeros((f.count, dim))
+        _mirror_kernel(state, p0, e, curved_tangent, col)
+        out[:, :, d] = col
+    return out
+
+
 @register
 class WallPressure(Effect):
     """Pressure of the mirror fluid behind the wall: 2 (p/rho) G n per sheet, and its reaction on the wall."""
@@ -616,36 +672,12 @@ class WallPressure(Effect):
 
     def __init__(self, params, case):
         super().__init__(params, case)
-        self.motion = None
-        base = case["effects"].get("base_excitation")
-        if base is not None and params["mirror"] == "hydrostatic":
-            from scene.excitation import GroundMotion
-            self.motion = GroundMotion(base, case["case"]["dimension"], case.get("_file"))
-
-    def body_acceleration(self, state, t) -> np.ndarray:
-        """b = g - a_g(t) (m/s^2): what the hydrostatic mirror pressure rises with."""
-        fl = context(state).fl
-        if self.params["mirror"] == "particle":
-            return np.zeros(fl.dim)
-        b = np.array(fl.gravity, dtype=float)
-        if self.motion is not None:
-            b = b - self.motion(t)
-        return b
+        self.motion = base_motion(case) if params["mirror"] == "hydrostatic" else None
 
     def run(self, state, t, dt):
-        wc = sheets(state)
-        f = state.fluid
         fl = context(state).fl
-        T = state.wall_tables
-        dist, normal, _, _ = _views(f, f.dim)
-        force = np.zeros_like(wc.force)
-        wall_pressure_acceleration(fl.h, f["pressure"], f["density"], f["mass"], wc.count, dist, normal, wc.G,
-                                   wc.Z, self.body_acceleration(state, t), T.q0, T.dq, T.z, T.mnn, T.mtt,
-                                   T.support_ratio, self.params["curved_tangent"],
-                                   self.case["effects"]["wall_weight"]["corner_overlap"],
-                                   *state.wall_quadrant_tables.moments(), f["acceleration"], force)
-        wc.force += force
-        _scatter(state, wc, force)
+        body = np.zeros(fl.dim) if self.params["mirror"] == "particle" else body_acceleration(fl, self.motion, t)
+        mirror_pressure(state, body, self.params["curved_tangent"], state.fluid["acceleration"])
 
 
 @register

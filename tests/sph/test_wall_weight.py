@@ -179,7 +179,8 @@ def test_hydrostatic_cylinder_pressure_reaction_and_wall_ring(cylinder_at_rest):
                           "brings it to 1.8e-3 at 0.3 s and 1.4e-3 at 0.5 s.  The ring fill's: particle "
                           "walls give 4.9e-3 (tests/sph/test_hydrostatic.py), the 3D box of triangle "
                           "patches rests at 4.1e-4 with a lattice fill and moves at 4.8e-3 with a "
-                          "jittered one (scripts/study_rest_state.py)")
+                          "jittered one (scripts/study_rest_state.py); the consistent pressure gradient "
+                          "brings it to rest (tests/sph/test_consistent_pressure.py)")
 def test_hydrostatic_cylinder_comes_to_rest(cylinder_at_rest):
     assert cylinder_at_rest["vmax"] < 1e-3
 
