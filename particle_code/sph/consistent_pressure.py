@@ -40,7 +40,9 @@ wall mirror's pressure force, as ``wall_pressure`` computes it.
 
 Limits: the void weight also exceeds ``surface_weight`` inside a strongly uneven
 packing (jittered by +-0.2 dp: 4 % of the bulk), where the odd mirror is wrong,
-so this form is for states near rest; particle walls are not supported.
+so this form is for states near rest; particle walls are not supported.  A
+particle whose moment matrix is singular (next to no neighbours, a splash) gets
+the uncorrected difference sum.
 """
 from __future__ import annotations
 
@@ -135,6 +137,10 @@ def consistent_acceleration(code, wscale, fscale, inv_h, x, p, rho, mass, start,
                 m[a, 2] = 0.0
             m[2, 2] = 1.0
             g[2] = 0.0
+        if abs(np.linalg.det(m)) < 1e-6:   # a particle with (next to) no neighbours: no correction
+            for a in range(3):
+                for e in range(3):
+                    m[a, e] = 1.0 if a == e else 0.0
         grad = np.linalg.solve(m, g)
         for a in range(dim):
             acc[i, a] -= grad[a] / rho[i]
