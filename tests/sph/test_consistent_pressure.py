@@ -31,8 +31,8 @@ def consistent_copy(path, tmp_path):
 
 
 def hydrostatic_residual(path, top, jitter, seed=0):
-    """(|a + ... - g| / g per particle, positions): the pressure force plus gravity on the case's fill
-    jittered by +-jitter dp, at density rho0 and p = rho0 g (top - z) exactly (before any step)."""
+    """(|pressure acceleration + g| / g per particle, positions, kernel support): the case's pressure
+    effects on its fill jittered by +-jitter dp, at density rho0 and p = rho0 g (top - z) exactly."""
     sim = wcs.simulation(path)
     st = sim.state
     f = st.fluid
