@@ -182,7 +182,6 @@ class ConsistentPressureGradient(Effect):
         wall_moment = np.zeros((n, 3, 3))
         if walls:
             wc = ww.sheets(state)
-            wall_z = np.zeros(n)
             add_wall_sheets(wc.count, ww._views(f, f.dim)[1], wc.G, f["wall_weight"], wall_z, wall_grad)
             wall_moment[:, :fl.dim, :fl.dim] = ww.mirror_moment(state, self.params["curved_tangent"])
             tables = state.wall_tables

@@ -82,9 +82,8 @@ def cylinder_at_rest():
     f = st.fluid
     R = sim.case["walls"][0]["radius"]
     err, vmax = wcs.hydrostatic_errors(st, wcs.fill_depth(sim), 3 * st.sph.fl.dp)
-    x = f["position"]
     out = {"err": err, "vmax": vmax, "ratio": wcs.vertical_reaction(st) / (f["mass"].sum() * G),
-           "inside": bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R) & (x[:, 2] > 0.0)))}
+           "inside": wcs.inside_cylinder(st, R)}
     print(f"consistent hydrostatic cylinder t = {st.t:.3f} s, N = {f.count}: pressure L2 {err:.4f} rho0 g H; "
           f"max speed {vmax:.2e} sqrt(gH); vertical reaction / weight {out['ratio']:.4f}")
     return out

@@ -71,9 +71,8 @@ def particle_wall_cylinder():
     sim = harness.simulation(CYLINDER)
     harness.run_until(sim, sim.case["time"]["end"])
     f = sim.state.fluid
-    x = f["position"]
     err, vmax = wcs.hydrostatic_errors(sim.state, wcs.fill_depth(sim), 3 * DP)
-    inside = bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R_TANK) & (x[:, 2] > 0.0)))
+    inside = wcs.inside_cylinder(sim.state, R_TANK)
     print(f"particle-wall cylinder t = {sim.state.t:.2f} s, N = {f.count}: pressure L2 {err:.4f} rho0 g H, "
           f"max speed {vmax:.2e} sqrt(gH)")
     return {"err": err, "vmax": vmax, "inside": inside}

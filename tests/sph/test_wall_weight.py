@@ -149,10 +149,9 @@ def cylinder_at_rest():
     fl = st.sph.fl
     Hd = wcs.fill_depth(sim)
     err, vmax = wcs.hydrostatic_errors(st, Hd, 3 * fl.dp)
-    x = f["position"]
     weight = f["mass"].sum() * G
     out = {"err": err, "vmax": vmax, "ratio": wcs.vertical_reaction(st) / weight,
-           "inside": bool(np.all((np.hypot(x[:, 0], x[:, 1]) < R) & (x[:, 2] > 0.0))),
+           "inside": wcs.inside_cylinder(st, R),
            "ring_vz": float(np.mean(ring_vz)) / np.sqrt(G * Hd)}
     print(f"wall-weight hydrostatic cylinder t = {st.t:.3f} s, N = {f.count}: pressure L2 {err:.4f} rho0 g H; "
           f"max speed {vmax:.2e} sqrt(gH); vertical reaction / weight {out['ratio']:.4f}; wall ring mean "

@@ -36,6 +36,12 @@ def fill_depth(sim):
     return sim.state.fluid.count * sim.state.sph.fl.dp ** 3 / area
 
 
+def inside_cylinder(state, radius):
+    """Every fluid particle inside the upright tank of ``radius`` (m) about the z axis and above its floor z = 0."""
+    x = state.fluid["position"]
+    return bool(np.all((np.hypot(x[:, 0], x[:, 1]) < radius) & (x[:, 2] > 0.0)))
+
+
 def hydrostatic_errors(state, H, depth_min):
     """(pressure L2 error / (rho0 g H) over particles deeper than depth_min, max speed / sqrt(g H))."""
     f = state.fluid
