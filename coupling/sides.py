@@ -154,9 +154,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             wall_impulse.fill(0.0)
             elapsed, substeps = 0.0, 0
             while state.t < t1 * (1 - 1e-12):
-                limit = sim.stability_limit()
-                dt = min(case["time"]["dt"] or case["time"]["cfl"] * limit, t1 - state.t)
-                sim.advance(dt)
+                dt = sim.advance(sim.substep(t1))
                 impulse += patches.triangle_load * dt
                 wall = patches.wall_vertex_loads(state)
                 if wall is not None:
@@ -233,13 +231,21 @@ def _read_particle_checkpoint(restart: Path) -> dict:
         return {"step": int(f.attrs["step"]), "t": float(f.attrs["t"]), "steps": int(f.attrs["steps"]),
                 "sets": {k: {n: f[f"sets/{k}/{n}"][()] for n in f[f"sets/{k}"]} for k in f.get("sets", {})},
                 "interface": {n: f[f"interface/{n}"][()] for n in f["interface"]},
-                "series": {n: f[f"series/{n}"][()] for n in f["series"]}}
+                "series": _datasets(f["series"])}
+
+
+def _datasets(group) -> dict:
+    """{path: array} of every dataset below an HDF5 group (series names may hold a "/")."""
+    out = {}
+    group.visititems(lambda name, item: out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None)
+    return out
 
 
 # ----------------------------------------------------------------------------- structure side
 def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path | None = None) -> int:
     from fem_code.model import StructuralModel, StructuralSolver
     from fem_code.newmark import State
+    from fem_code.records import StructureRecords
 
     from .stability import EnergyGuard
 
@@ -264,6 +270,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             saved = dict(np.load(path))
             solver.state = State(float(saved["t"]), saved["u"], saved["v"], saved["a"], saved["f"])
             solver.work, solver.dissipated = float(saved["work"]), float(saved["dissipated"])
+            solver.interface_work = float(saved["interface_work"])
             solver._e0 = float(saved["e0"])
         first = int(saved["step"]) if saved else 0
         setup_time = time.perf_counter() - start
@@ -274,11 +281,8 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
         link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
         forces = np.zeros(3 * nv)
         series = TimeSeries()
-        series.declare("reaction", "N", "total support reaction on the structure per axis")
-        series.declare("applied_force", "N", "total interface force received (x, y, z)")
-        series.declare("energy_balance", "J", "kinetic + strain - initial - external work + damping loss")
-        for name in model.monitors:
-            series.declare(f"{name}_displacement", "m", f"displacement at monitor {name}")
+        records = StructureRecords(model, case)
+        records.declare(series)
         if saved:
             _restore_series(series, {k[7:]: v for k, v in saved.items() if k.startswith("series_")})
         bar = Progress(case["time"]["end"], progress, label=f"fem {case['case']['name']}")
@@ -301,10 +305,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             link.send(MOTION, step, t1, motion)
             exchange_time += (t2 - t0) + (time.perf_counter() - t3)
             solve_time += t3 - t2
-            u = solver.u.reshape(-1, 3)
-            series.sample(t1, {"reaction": solver.reactions(), "applied_force": F.sum(axis=0),
-                               "energy_balance": energy["balance"],
-                               **{f"{n}_displacement": u[k] for n, k in model.monitors.items()}})
+            series.sample(t1, records.sample(solver, F, energy, t1))
             if _checkpoint_due(case, step):
                 _write_fem_checkpoint(out_dir, step + 1, solver, series)
             bar.update(t1, step + 1)
@@ -318,6 +319,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             from fem_code.output import write_fields
 
             write_fields(out_dir / "structure" / "final.vtu", model, solver.u, solver.v)
+        summary["design"] = records.design(series)
         summary.update(status="ok", effects=[], steps=n_steps, t_end=n_steps * dt_c,
                        wall_time_s=round(time.perf_counter() - start, 6),
                        particles={}, ranks={"fem": 1}, version=VERSION,
@@ -337,7 +339,7 @@ def _write_fem_checkpoint(out_dir: Path, step: int, solver, series: TimeSeries) 
     folder.mkdir(parents=True, exist_ok=True)
     s = solver.state
     data = {"step": step, "t": s.t, "u": s.u, "v": s.v, "a": s.a, "f": s.f, "work": solver.work,
-            "dissipated": solver.dissipated, "e0": solver._e0,
+            "interface_work": solver.interface_work, "dissipated": solver.dissipated, "e0": solver._e0,
             **{f"series_{k}": v for k, v in _series_state(series).items()}}
     tmp = folder / "fem.tmp.npz"
     np.savez(tmp, **data)

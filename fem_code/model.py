@@ -21,9 +21,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse.linalg import eigsh, splu
+from scipy.sparse.linalg import eigsh
 
 from . import assembly, geometry, loads as L
+from .factorise import Cholesky
 from .interface import Interface
 from .material import Material
 from .newmark import Newmark, State
@@ -103,6 +104,11 @@ class StructuralModel:
                                    & (np.abs(x[2] - zb) < tol), "xyz"))
         self.fixed = np.unique(np.concatenate(fixed))
         self.free = np.setdiff1d(np.arange(self.basis.N), self.fixed)
+        # the rows the support reactions need, and M's rigid-body rows (e_c' M), kept once
+        self._fixed_rows = (self.K[self.fixed], self.M[self.fixed],
+                            None if self.C is None else self.C[self.fixed])
+        self._rigid_mass = np.asarray((self.M @ L.influence_vectors(self.ndof).T).T)  # M symmetric
+        self.mass = float(self._rigid_mass[0].sum())  # kg
         self.loads = self._build_loads(s, case.get("effects", {}), case.get("_file"))
         ir = s["interface"]["region"]
         self.interface = Interface(self.mesh, self.order, ir, s["interface"]["transfer"]) if ir else None
@@ -150,21 +156,38 @@ class StructuralModel:
     def static(self, f: np.ndarray | None = None, t: float = 0.0) -> np.ndarray:
         """Solve K u = f on the free DOFs (f default: the prescribed loads at t)."""
         f = self.loads(t) if f is None else f
-        lu = splu(self.reduce(self.K).tocsc(), permc_spec="MMD_AT_PLUS_A")
-        return self.expand(lu.solve(f[self.free]))
+        return self.expand(Cholesky(self.reduce(self.K), refine=True).solve(f[self.free]))
+
+    def reaction_forces(self, u, v=None, a=None, f=None) -> np.ndarray:
+        """Support forces on the structure at the fixed DOFs (N, full DOF vector, zero elsewhere):
+        (M a + C v + K u - f) there."""
+        K, M, C = self._fixed_rows
+        r = K @ u
+        if a is not None:
+            r += M @ a
+        if v is not None and C is not None:
+            r += C @ v
+        if f is not None:
+            r -= f[self.fixed]
+        out = np.zeros(self.ndof)
+        out[self.fixed] = r
+        return out
 
     def reactions(self, u, v=None, a=None, f=None) -> np.ndarray:
-        """Total support force on the structure per axis (N): (M a + C v + K u - f) at fixed DOFs."""
-        r = self.K @ u
-        if a is not None:
-            r += self.M @ a
-        if v is not None and self.C is not None:
-            r += self.C @ v
-        if f is not None:
-            r -= f
-        out = np.zeros(3)
-        for c in range(3):
-            out[c] = r[self.fixed[self.fixed % 3 == c]].sum()
+        """Total support force on the structure per axis (N)."""
+        return self.reaction_forces(u, v, a, f).reshape(-1, 3).sum(axis=0)
+
+    def moment(self, forces: np.ndarray, about) -> np.ndarray:
+        """Moment (N m, 3) about the point ``about`` of a full DOF vector of nodal forces."""
+        x = self.basis.doflocs[:, 0::3].T - np.asarray(about, float)
+        return np.cross(x, forces.reshape(-1, 3)).sum(axis=0)
+
+    def inertia_force(self, a: np.ndarray, ground_acceleration=None) -> np.ndarray:
+        """Total inertia force sum M a_abs (N, 3) of the structure, a_abs = a (relative to the
+        base) + a_g (the ground's, m/s^2) in every DOF."""
+        out = self._rigid_mass @ a
+        if ground_acceleration is not None:
+            out += self.mass * np.asarray(ground_acceleration, float)
         return out
 
     def modes(self, k: int = 6, sigma: float = 0.0):
@@ -198,13 +221,16 @@ class StructuralSolver:
         self.state: State | None = None
         self.steps = 0
         self._f_full = np.zeros(model.ndof)
-        self.work = 0.0
+        self._f_interface = np.zeros(model.ndof)
+        self.work = self.interface_work = 0.0
         self.dissipated = 0.0
 
     def load(self, t: float, interface_vertex_forces=None) -> np.ndarray:
         f = self.model.loads(t)
+        self._f_interface = np.zeros(self.model.ndof)
         if interface_vertex_forces is not None:
-            f = f + self.model.interface.load_vector(interface_vertex_forces)
+            self._f_interface = self.model.interface.load_vector(interface_vertex_forces)
+            f = f + self._f_interface
         return f
 
     def init(self, t0: float = 0.0, u0=None, v0=None, interface_vertex_forces=None) -> State:
@@ -214,18 +240,22 @@ class StructuralSolver:
         self._f_full = self.load(t0, interface_vertex_forces)
         self.state = self.integrator.init(u0[m.free], v0[m.free], self._f_full[m.free], t0)
         self._e0 = sum(self.integrator.energy(self.state))
-        self.work = self.dissipated = 0.0
+        self.work = self.dissipated = self.interface_work = 0.0
         return self.state
 
     def step(self, interface_vertex_forces=None, t: float | None = None) -> State:
         """Advance to ``t`` (default t_n + dt) under the interface forces (V, 3) N at that time."""
         s0 = self.state
         dt = self.dt if t is None else t - s0.t
+        free = self.model.free
+        f_interface0 = self._f_interface[free]
         f = self.load(s0.t + dt, interface_vertex_forces)
-        s1 = self.integrator.step(s0, dt, f[self.model.free])
+        s1 = self.integrator.step(s0, dt, f[free])
         # energy budget (exact for average acceleration): work of the trapezoidal load
         # on the displacement increment, and the damping loss with the mean velocity
-        self.work += 0.5 * (s0.f + s1.f) @ (s1.u - s0.u)
+        du = s1.u - s0.u
+        self.work += 0.5 * (s0.f + s1.f) @ du
+        self.interface_work += 0.5 * (f_interface0 + self._f_interface[free]) @ du
         if self.integrator.C is not None:
             vm = 0.5 * (s0.v + s1.v)
             self.dissipated += dt * vm @ (self.integrator.C @ vm)
@@ -253,12 +283,17 @@ class StructuralSolver:
     def interface_velocities(self) -> np.ndarray:
         return self.model.interface.gather(self.v)
 
+    def reaction_forces(self) -> np.ndarray:
+        return self.model.reaction_forces(self.u, self.v, self.a, self._f_full)
+
     def reactions(self) -> np.ndarray:
-        return self.model.reactions(self.u, self.v, self.a, self._f_full)
+        return self.reaction_forces().reshape(-1, 3).sum(axis=0)
 
     def energy(self) -> dict:
-        """Kinetic and strain energy, external work and damping loss since init (J);
-        ``balance`` = E - E0 - W + D (zero to round-off for average acceleration)."""
+        """Kinetic and strain energy (relative to the base), external work (of which
+        ``interface_work`` by the interface forces, the rest by prescribed loads and the base
+        excitation's -M 1 a_g) and damping loss since init (J); ``balance`` = E - E0 - W + D
+        (zero to round-off for average acceleration)."""
         ek, es = self.integrator.energy(self.state)
-        return {"kinetic": ek, "strain": es, "external_work": self.work, "damping_loss": self.dissipated,
-                "balance": ek + es - self._e0 - self.work + self.dissipated}
+        return {"kinetic": ek, "strain": es, "external_work": self.work, "interface_work": self.interface_work,
+                "damping_loss": self.dissipated, "balance": ek + es - self._e0 - self.work + self.dissipated}

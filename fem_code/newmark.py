@@ -8,7 +8,7 @@ Chopra, Dynamics of Structures, 4th ed., Table 5.4.2 / sec. 16.3:
 
 Solved for u_{n+1} with the effective stiffness
   K_eff = K + gamma/(beta dt) C + 1/(beta dt^2) M,
-which is factorised once (SuperLU, ``splu(permc_spec="MMD_AT_PLUS_A")``) and
+which is SPD and factorised once (sparse Cholesky, ``factorise.Cholesky``) and
 reused; each step is then matrix-vector products and one forward/back
 substitution.  A new dt refactorises.  beta = 1/4, gamma = 1/2 (average
 acceleration, the trapezoidal rule) is unconditionally stable and, without
@@ -22,7 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.linalg import splu
+
+from .factorise import Cholesky
 
 
 @dataclass(frozen=True)
@@ -55,14 +56,14 @@ class Newmark:
         Keff = self.K + (1.0 / (b * dt * dt)) * self.M
         if self.C is not None:
             Keff = Keff + (g / (b * dt)) * self.C
-        self._lu = splu(Keff.tocsc(), permc_spec="MMD_AT_PLUS_A")
+        self._lu = Cholesky(Keff)
         self.dt = dt
         self.factorisations += 1
 
     def init(self, u0: np.ndarray, v0: np.ndarray, f0: np.ndarray, t0: float = 0.0) -> State:
         """Initial state; a0 from M a0 = f0 - C v0 - K u0."""
         r = f0 - self.K @ u0 - (self.C @ v0 if self.C is not None else 0.0)
-        a0 = splu(self.M, permc_spec="MMD_AT_PLUS_A").solve(r)
+        a0 = Cholesky(self.M, refine=True).solve(r)
         return State(t0, u0.copy(), v0.copy(), a0, f0.copy())
 
     def step(self, s: State, dt: float, f1: np.ndarray) -> State:

@@ -122,6 +122,13 @@ SECTIONS = {
                                doc="vertex forces -> load vector: consistent traction, or onto corner nodes"),
         }),
         "snapshots": Bool(default=True, doc="write displacement/velocity/von Mises .vtu files"),
+        "stress_interval": Float(default=None, positive=True, unit="s",
+                                 doc="coupled runs: record the largest element von Mises stress this often "
+                                     "(timeseries max_von_mises); default: not recorded"),
+        "response": Choice(default="elastic", choices=("elastic", "rigid"),
+                           doc="elastic: the FEM program solves the structure; rigid: the particle program "
+                               "runs alone against the same wet surface held fixed (the structure's "
+                               "flexibility taken out, for comparison)"),
     }),
 }
 

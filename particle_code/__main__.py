@@ -1,11 +1,12 @@
 """python -m particle_code CASE [--out DIR] [--set key=value ...] [--progress MODE]"""
 import sys
 
+from scene.case import coupled
 from scene.cli import program_main
 
 
 def run(case, out_dir, progress, restart=None):
-    if case.get("coupling") is not None:
+    if coupled(case):
         from coupling.sides import run_particle_side
 
         return run_particle_side(case, out_dir, progress, restart)

@@ -79,3 +79,18 @@ class InterfacePatches:
             x[self.wall_vertices] = self.vertices
             v[self.wall_vertices] = self.velocity
             self.walls.move_to(x, v)
+
+
+def rigid_structure(case: dict) -> InterfacePatches | None:
+    """The wet surface of ``[structure]`` held fixed, for ``structure.response = "rigid"``: the
+    triangles the FEM program would send at the handshake (same mesh, same order), so that a
+    rigid run differs from the coupled one only by the structure's motion.  None otherwise."""
+    s = case.get("structure")
+    if s is None or s["response"] != "rigid":
+        return None
+    from fem_code.interface import Interface
+    from fem_code.model import build_mesh
+
+    surface = Interface(build_mesh(s), s["mesh"]["element_order"], s["interface"]["region"],
+                        s["interface"]["transfer"])
+    return InterfacePatches(surface.vertices, surface.triangles)

@@ -111,6 +111,9 @@ class Simulation:
             state.decomposition.refresh(state.fluid)  # what set-up computed for the ghosts, from their owners
         classes = probe_classes()
         self.probes = [(spec["name"], classes[spec["kind"]](spec, case)) for spec in case["probes"]]
+        for _, probe in self.probes:
+            if hasattr(probe, "attach"):  # probes that watch the step itself (energy budget)
+                probe.attach(self.step, state)
         self.dt_last = 0.0
 
     @classmethod
@@ -143,6 +146,13 @@ class Simulation:
         if not math.isfinite(limit):
             raise SimulationFailed("no active effect limits the time step; set time.dt")
         return self.case["time"]["cfl"] * limit
+
+    def substep(self, t_target: float) -> float:
+        """The step towards ``t_target`` (s): the remaining interval split into equal steps, none
+        longer than ``time.dt`` or ``time.cfl`` x the stability limit (not a full step and a sliver)."""
+        remaining = t_target - self.state.t
+        dt_max = self.case["time"]["dt"] or self.case["time"]["cfl"] * self.stability_limit()
+        return remaining / max(1, math.ceil(remaining / dt_max * (1 - 1e-9)))
 
     def advance(self, dt: float | None = None) -> float:
         """One step; returns the step size taken (s)."""
@@ -198,7 +208,10 @@ class Simulation:
     def declare_probes(self, series: TimeSeries) -> None:
         """One dataset per probe of the case, with its unit."""
         for name, probe in self.probes:
-            series.declare(name, probe.unit, getattr(probe, "doc", ""))
+            for c in getattr(probe, "components", None) or [None]:
+                series.declare(name if c is None else f"{name}/{c}", probe.unit,
+                               getattr(probe, "doc", "") + ("" if c is None else f": {c}"),
+                               getattr(probe, "attrs", None))
 
     def output_state(self):
         """The state to sample and write: on several ranks the whole fluid gathered on rank 0
@@ -225,8 +238,14 @@ class Simulation:
             view = self.output_state()
         if view is None:
             return {}
-        return {name: summed[name] if name in summed else probe.sample(view, view.t)
-                for name, probe in self.probes}
+        out = {}
+        for name, probe in self.probes:
+            value = summed[name] if name in summed else probe.sample(view, view.t)
+            if isinstance(value, dict):  # a probe of several components: datasets name/component
+                out.update({f"{name}/{c}": v for c, v in value.items()})
+            else:
+                out[name] = value
+        return out
 
     def run(self, out_dir: str | Path | None = None, progress: str = "none", timeseries: TimeSeries | None = None,
             on_step=None) -> dict:
@@ -328,7 +347,9 @@ def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
     leader = comm is None or comm.rank == 0
     sim = None
     try:
-        sim = Simulation(case, comm=comm)
+        from .interface import rigid_structure
+
+        sim = Simulation(case, interface=rigid_structure(case), comm=comm)
         summary = sim.run(out_dir, progress=progress if leader else "none")
         code = 0
     except Exception as err:  # the run contract: a failed run still says why in its summary

@@ -44,6 +44,13 @@ def check_case(case: dict, file: str | None) -> None:
     for i, p in enumerate(case["probes"]):
         if names.index(p["name"]) != i:
             raise CaseError(file, f"probes[{i}].name", f"probe name {p['name']!r} is used twice")
-        if p["kind"] == "wall_force" and p["wall"] is not None and p["wall"] not in walls_named:
+        if p["kind"] in ("wall_force", "wall_pressure_map") and p["wall"] is not None and p["wall"] not in walls_named:
             raise CaseError(file, f"probes[{i}].wall",
                             f"unknown wall {p['wall']!r}; [[walls]] names: {', '.join(walls_named) or 'none'}")
+    impacts = case["output"]["impacts"]
+    if impacts is not None:
+        kinds = {p["name"]: p["kind"] for p in case["probes"]}
+        if kinds.get(impacts["probe"]) != "wall_pressure_map":
+            maps = [n for n, k in kinds.items() if k == "wall_pressure_map"]
+            raise CaseError(file, "output.impacts.probe", f"{impacts['probe']!r} is not a probe of kind "
+                            f"\"wall_pressure_map\"; those are: {', '.join(maps) or 'none'}")

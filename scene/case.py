@@ -13,7 +13,7 @@ import tomllib
 from pathlib import Path
 
 from . import effects
-from .schema import CaseError, Choice, Dynamic, Float, Int, Section, Text, _Context, validate_table
+from .schema import Bool, CaseError, Choice, Dynamic, Float, Int, Section, Text, _Context, validate_table
 
 CORE_SCHEMA = {
     "case": Section(doc="identity of the scene", fields={
@@ -37,6 +37,14 @@ CORE_SCHEMA = {
                                 doc="interval of probe samples; default: every step"),
         "progress": Choice(default="auto", choices=("auto", "bar", "log", "none"),
                            doc="progress bar on a terminal (auto), always a bar, log lines, or nothing"),
+        "plots": Bool(default=True, doc="write a PNG per quantity group of timeseries.h5 into plots/"),
+        "impacts": Section(optional=True, doc="impacts read off a wall_pressure_map probe (scene/impacts.py), "
+                           "into summary.json", fields={
+            "probe": Text(doc="name of a [[probes]] entry of kind wall_pressure_map"),
+            "threshold": Float(default=500.0, positive=True, unit="Pa",
+                               doc="vertex pressure above which the wall counts as impacted"),
+            "min_gap": Float(default=0.05, min=0.0, unit="s", doc="impacts closer than this are one"),
+        }),
     }),
 }
 
@@ -105,10 +113,38 @@ def parse(path: str | Path) -> dict:
         raise CaseError(path, "", "not a text file") from None
 
 
-def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
-    """Parse, override, check and complete a case file; raise ``CaseError`` if it is bad."""
-    path = Path(path)
+def _merged(base: dict, top: dict) -> dict:
+    """``top`` over ``base``: tables merge key by key, anything else (lists included) is replaced."""
+    out = dict(base)
+    for key, value in top.items():
+        out[key] = _merged(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) \
+            else value
+    return out
+
+
+def parse_extended(path: Path, seen: tuple = ()) -> dict:
+    """A case file, on top of the file its ``extends`` names (relative to it), recursively."""
     data = parse(path)
+    base = data.pop("extends", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise CaseError(path, "extends", f"got {base!r}; expected the file name of the case this one extends")
+    base_path = (path.parent / base).resolve()
+    if base_path in seen:
+        raise CaseError(path, "extends", f"{base!r} extends itself (through {', '.join(map(str, seen))})")
+    if not base_path.is_file():
+        raise CaseError(path, "extends", f"{base!r}: no such case file next to this one")
+    return _merged(parse_extended(base_path, seen + (path.resolve(),)), data)
+
+
+def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
+    """Parse, override, check and complete a case file; raise ``CaseError`` if it is bad.
+
+    A case may start from another: ``extends = "other.toml"`` at its top takes every table of
+    that file and replaces what this one sets (tables key by key, lists as a whole)."""
+    path = Path(path)
+    data = parse_extended(path)
     file = str(path)
     for assignment in overrides:
         apply_override(data, assignment, file)
@@ -124,6 +160,9 @@ def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
     case["_file"] = file
     case["_dir"] = str(ctx.base_dir)
     effects.check_dependencies(case, file)
+    from .excitation import resolve_period
+
+    resolve_period(case, file)
     from coupling.schema import check_case as check_coupling
     from fem_code.schema import check_case as check_fem
     from particle_code.schema import check_case as check_particles
@@ -133,6 +172,11 @@ def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
     return case
 
 
+def coupled(case: dict) -> bool:
+    """Whether the case runs both programs coupled (a [coupling] and an elastic structure)."""
+    return case.get("coupling") is not None and case["structure"]["response"] == "elastic"
+
+
 def programs(case: dict) -> list[str]:
     """Which programs a case starts: 'particle' when it has particles, 'fem' when it has a structure."""
     from particle_code.schema import loads_interface
@@ -140,7 +184,7 @@ def programs(case: dict) -> list[str]:
     out = []
     if loads_interface(case):
         out.append("particle")
-    if case.get("structure") is not None:
+    if case.get("structure") is not None and case["structure"]["response"] == "elastic":
         out.append("fem")
     return out
 

@@ -10,7 +10,7 @@ import os
 import sys
 from pathlib import Path
 
-from .case import load_case
+from .case import coupled, load_case
 from .records import default_out_dir
 from .schema import CaseError
 
@@ -54,12 +54,13 @@ def program_main(program: str, run_case, argv=None) -> int:
     out_dir = Path(args.out) if args.out else default_out_dir(case)
     out_dir.mkdir(parents=True, exist_ok=True)
     progress = args.progress or case["output"]["progress"]
-    if args.restart and case.get("coupling") is None:
-        print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
+    if args.restart and not coupled(case):
+        print("error: --restart continues coupled runs; this case has no [coupling] (or a rigid structure)",
+              file=sys.stderr)
         return 2
     code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
     world = mpi_world()
-    if case.get("coupling") is None and (world is None or world.rank == 0):
+    if not coupled(case) and (world is None or world.rank == 0):
         # run alone (not through scripts/run): the program's results are the run's
         from .records import merge_summaries, merge_timeseries
 

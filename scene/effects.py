@@ -131,6 +131,9 @@ class Step:
             self.by_phase[e.phase].append(e)
         self.calls: dict[str, int] = {e.name: 0 for e in effects}
         self.wall_time: dict[str, float] = {e.name: 0.0 for e in effects}
+        # An observer of what each effect adds (an energy budget): begin/end around every
+        # effect, before/after_integrate around the integration; None costs nothing.
+        self.meter = None
 
     @property
     def names(self) -> list[str]:
@@ -149,10 +152,14 @@ class Step:
             e.setup(state)
 
     def run_effect(self, e: Effect, state, t: float, dt: float) -> None:
+        if self.meter is not None:
+            self.meter.begin(e, state)
         start = time.perf_counter()
         e.run(state, t, dt)
         self.wall_time[e.name] += time.perf_counter() - start
         self.calls[e.name] += 1
+        if self.meter is not None:
+            self.meter.end(e, state)
 
     def run_phases(self, state, t: float, dt: float, phases=RATE_PHASES) -> None:
         for phase in phases:
@@ -169,7 +176,11 @@ class Step:
         self.run_phases(state, t, dt, RATE_PHASES)
         if before_integrate is not None:
             before_integrate(state)
+        if self.meter is not None:
+            self.meter.before_integrate(state)
         self.run_phases(state, t, dt, ("integrate",))
+        if self.meter is not None:
+            self.meter.after_integrate(state, dt)
         self.run_phases(state, t + dt, dt, ("after_step",))
 
     def max_time_step(self, state) -> float:

@@ -11,6 +11,7 @@ starts the FEM program; both together run side by side as one MPMD job
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -18,8 +19,9 @@ import sys
 from pathlib import Path
 
 from .cli import checked_case
-from .case import programs
+from .case import coupled, programs
 from .records import default_out_dir, merge_summaries, merge_timeseries
+from .report import report
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CASE = ROOT / "cases" / "default.toml"
@@ -83,8 +85,9 @@ def main(argv=None) -> int:
     if args.particle_ranks > 1 and case.get("fluid") is None and case.get("coupling") is None:
         print("error: --particle-ranks > 1: this case has no fluid to split among ranks", file=sys.stderr)
         return 2
-    if args.restart and case.get("coupling") is None:
-        print("error: --restart continues coupled runs; this case has no [coupling]", file=sys.stderr)
+    if args.restart and not coupled(case):
+        print("error: --restart continues coupled runs; this case has no [coupling] (or a rigid structure)",
+              file=sys.stderr)
         return 2
     if args.fem_ranks > 1 and "fem" in progs:
         print("error: --fem-ranks > 1: the FEM program runs on one rank so far", file=sys.stderr)
@@ -113,6 +116,11 @@ def main(argv=None) -> int:
         "ranks": {"particle": args.particle_ranks if "particle" in progs else 0,
                   "fem": args.fem_ranks if "fem" in progs else 0},
         "command": line})
+    if summary["status"] == "ok":
+        summary = report(out_dir, case, summary)
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+        if summary.get("plots"):
+            print(f"plots: {out_dir / 'plots'}/ ({len(summary['plots'])} PNG)", file=sys.stderr)
     print(f"{summary['case']}: {summary['status']}"
           + (f" ({summary.get('error')})" if summary["status"] != "ok" else "")
           + f", {summary['steps']} steps, t = {summary['t_end']:.4g} s, wall {summary['wall_time_s']:.1f} s"

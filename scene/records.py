@@ -40,13 +40,16 @@ class TimeSeries:
         self.values: dict[str, list] = {}
         self.units: dict[str, str] = {}
         self.docs: dict[str, str] = {}
+        self.attrs: dict[str, dict] = {}
 
-    def declare(self, name: str, unit: str, doc: str = "") -> None:
+    def declare(self, name: str, unit: str, doc: str = "", attrs: dict | None = None) -> None:
+        """A dataset ``name`` (a "/" puts it in a group) in ``unit``; ``attrs`` go with it to HDF5."""
         if name in self.values or name == "time":
             raise ValueError(f"time series {name!r} declared twice")
         self.values[name] = []
         self.units[name] = unit
         self.docs[name] = doc
+        self.attrs[name] = attrs or {}
 
     def sample(self, t: float, values: dict) -> None:
         self.time.append(float(t))
@@ -63,6 +66,7 @@ class TimeSeries:
                 d.attrs["unit"] = self.units[name]
                 if self.docs[name]:
                     d.attrs["description"] = self.docs[name]
+                d.attrs.update(self.attrs[name])
 
 
 class ParticleSnapshots:
@@ -213,6 +217,8 @@ def merge_summaries(out_dir: Path, programs: list[str], case: dict, extra: dict 
         summary["particles"].update(part.get("particles", {}))
         summary["ranks"].update(part.get("ranks", {}))
         summary[program] = part
+    if "_excitation" in case:
+        summary["excitation"] = case["_excitation"]
     if extra:
         summary.update(extra)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))

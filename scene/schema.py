@@ -78,6 +78,23 @@ class Float(Param):
 
 
 @dataclass(frozen=True)
+class FloatOrName(Float):
+    """A number (checked as ``Float``) or one of ``names``, a value the code derives."""
+
+    names: tuple[str, ...] = ()
+
+    def describe(self) -> str:
+        return super().describe() + " or one of " + ", ".join(f'"{n}"' for n in self.names)
+
+    def check(self, value, ctx, key):
+        if isinstance(value, str):
+            if value not in self.names:
+                ctx.fail(key, f"got {value!r}; expected {self.describe()}")
+            return value
+        return super().check(value, ctx, key)
+
+
+@dataclass(frozen=True)
 class Int(Param):
     min: int | None = None
     max: int | None = None

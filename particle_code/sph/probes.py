@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from .constants import fluid_constants
+from .energy import EnergyBudgetProbe
 from .kernels import shape_fac, shape_w
 from .pairs import kernel_args, separation
 
@@ -129,6 +130,16 @@ def _wall_particle_forces(code, fscale, inv_h, xb, pb, rhob, mb, xf, pf, rhof, m
                 out[2] += s * dz
 
 
+def wall_vertices_in(walls, region: str | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Mask of the wall vertices inside the box [lo, hi] and, if named, the [[walls]] region."""
+    keep = np.all((walls.vertices >= lo) & (walls.vertices <= hi), axis=1)
+    if region is not None:
+        mine = np.zeros(len(keep), bool)
+        mine[walls.region_vertices(region)] = True
+        keep &= mine
+    return keep
+
+
 def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, split=None) -> np.ndarray:
     """Force (N, (dim,)) of the fluid on the walls inside the box [lo, hi]:
 
@@ -157,13 +168,7 @@ def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, 
                               ctx.bf.pairs, ctx.period, inside, out)
     loads = getattr(state, "wall_loads", None)
     if loads is not None and state.walls is not None and (split is None or split.rank == 0):
-        walls = state.walls
-        keep = np.all((walls.vertices >= lo) & (walls.vertices <= hi), axis=1)
-        if region is not None:
-            mine = np.zeros(len(keep), bool)
-            mine[walls.region_vertices(region)] = True
-            keep &= mine
-        out[:fl.dim] += loads.force[keep].sum(axis=0)
+        out[:fl.dim] += loads.force[wall_vertices_in(state.walls, region, lo, hi)].sum(axis=0)
     return out[:fl.dim].copy()
 
 
@@ -176,6 +181,43 @@ class MaxSpeedProbe(_Probe):
     def sample(self, state, t):
         v = state.fluid["velocity"]
         return float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v)))) if len(v) else 0.0
+
+
+class ParticlesOutsideProbe(_Probe):
+    """Fluid particles outside the walls (a count): those whose nearest wall sheet (found by
+    ``wall_weight`` this step, within the kernel support) lies at a negative signed distance,
+    and those outside the walls' bounding box.  A particle that leaves a closed container
+    crosses the support band, so it is counted from that step on while it stays within the band
+    or beyond the box."""
+
+    unit = "1"
+    doc = "fluid particles outside the walls"
+
+    def sample(self, state, t):
+        f = state.fluid
+        outside = np.zeros(f.count, bool)
+        wc = getattr(state, "wall_sph", None)
+        if wc is not None and "wall_distance" in f and len(wc.count) == f.count:
+            outside |= (wc.count > 0) & (f["wall_distance"].reshape(f.count, -1)[:, 0] < 0.0)
+        if state.walls is not None:
+            lo, hi = state.walls.vertices.min(axis=0), state.walls.vertices.max(axis=0)
+            outside |= np.any((f["position"] < lo) | (f["position"] > hi), axis=1)
+        return int(np.count_nonzero(outside))
+
+
+class DensityRangeProbe(_Probe):
+    """[min, max] of rho / rho0 over the fluid (a weakly compressible run stays within ~1 %)."""
+
+    unit = "1"
+    doc = "smallest and largest fluid density over the rest density"
+
+    def __init__(self, spec, case):
+        super().__init__(spec, case)
+        self.shape = (2,)
+
+    def sample(self, state, t):
+        rho = state.fluid["density"]
+        return np.array([rho.min(), rho.max()]) / self.fl.rho0 if len(rho) else np.ones(2)
 
 
 class KineticEnergyProbe(_Probe):
@@ -210,4 +252,7 @@ PROBE_KINDS = {
     "max_speed": MaxSpeedProbe,
     "kinetic_energy": KineticEnergyProbe,
     "momentum": MomentumProbe,
+    "energy_budget": EnergyBudgetProbe,
+    "particles_outside": ParticlesOutsideProbe,
+    "density_range": DensityRangeProbe,
 }

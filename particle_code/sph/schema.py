@@ -56,6 +56,9 @@ PROBES = {
     "max_speed": {},
     "kinetic_energy": {},
     "momentum": {},
+    "energy_budget": {},
+    "particles_outside": {},
+    "density_range": {},
 }
 
 

@@ -27,7 +27,7 @@ def runs(tmp_path_factory):
     out = {}
     for p in (1, 2):
         folder = tmp_path_factory.mktemp(f"split_{p}")
-        proc = run_case(CASES / "default.toml", folder, "--particle-ranks", str(p), "--set", f"time.end={END}",
+        proc = run_case(CASES / "dam_break_2d.toml", folder, "--particle-ranks", str(p), "--set", f"time.end={END}",
                         "--set", "output.snapshot_interval=0.1", timeout=600)
         assert proc.returncode == 0, proc.stderr[-3000:]
         out[p] = folder

@@ -45,7 +45,7 @@ def test_verlet_skin_changes_nothing():
 
     runs = []
     for skin in (0.0, 0.01):
-        sim = harness.simulation(harness.CASES / "default.toml", [f"effects.fluid_neighbours.skin={skin}"])
+        sim = harness.simulation(harness.CASES / "dam_break_2d.toml", [f"effects.fluid_neighbours.skin={skin}"])
         for _ in range(300):
             sim.advance(5e-5)
         runs.append((sim.state.fluid["position"].copy(), sim.state.fluid["velocity"].copy(), sim.state.sph.builds))

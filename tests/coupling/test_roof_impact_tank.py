@@ -1,0 +1,226 @@
+"""The roof-impact tank (cases/roof_impact_tank.toml, its coarse default cases/default.toml).
+
+Default run (small): the coarse tank, coupled, through the damped start and the first 0.15 s of
+the 100 gal excitation, and the same with the structure held rigid:
+- coupling sanity: the fluid's horizontal force on the structure equals the structure's base
+  shear plus its own inertia (sum M a_abs) within 2 % of its range;
+- the early hydrodynamic force of the rigid tank against potential theory (impulsive mass plus
+  three convective modes, scene/sloshing.rigid_tank_force) within 5 %: before the waves
+  respond it is the impulsive mass, 0.705 of the liquid's here, that pushes;
+- the first sloshing period is computed from the fill (summary "excitation").
+
+Slow (-m slow), at the case's own resolution: the linear response at 10 gal against the modal
+solution, the periods of the 100 gal run, and the roof-impact hard case at two resolutions.
+"""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from scene import sloshing
+from tests.conftest import CASES, run_case
+
+pytestmark = pytest.mark.mpi
+DEFAULT = CASES / "default.toml"
+CASE = CASES / "roof_impact_tank.toml"
+SHORT = ["--set", "time.end=0.35", "--set", "output.snapshot_interval=0.05", "--set", "output.plots=false"]
+
+
+@pytest.fixture(scope="module")
+def short_runs(tmp_path_factory):
+    out = {}
+    for tank in ("elastic", "rigid"):
+        folder = tmp_path_factory.mktemp(f"roof_{tank}")
+        proc = run_case(DEFAULT, folder, *SHORT, "--set", f"structure.response={tank}", timeout=900)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        out[tank] = folder
+    return out
+
+
+def _summary(folder):
+    return json.loads((folder / "summary.json").read_text())
+
+
+def test_period_is_computed_from_the_fill(short_runs):
+    s = _summary(short_runs["elastic"])
+    assert s["excitation"]["period_from"] == "sloshing_1"
+    assert s["excitation"]["period_s"] == pytest.approx(sloshing.first_period(0.5, 0.8), rel=1e-12)
+    assert s["excitation"]["period_s"] == pytest.approx(1.0483, abs=1e-4)
+
+
+def test_interface_force_is_base_shear_plus_structure_inertia(short_runs):
+    with h5py.File(short_runs["elastic"] / "timeseries.h5") as f:
+        t = f["structure/time"][()]
+        applied = f["structure/applied_force"][()][:, 0]
+        shear = f["structure/base_shear"][()][:, 0]
+        inertia = f["structure/structure_inertia"][()][:, 0]
+    on = t > 0.2
+    scale = np.abs(applied[on]).max()
+    mismatch = np.abs(applied - shear - inertia)[on].max()
+    print(f"max |F_fluid - (base shear + inertia)| = {mismatch:.3g} N of {scale:.3g} N")
+    assert scale > 100.0  # the excitation is on: a real horizontal load
+    assert mismatch < 0.02 * scale
+
+
+def test_rigid_tank_early_force_is_the_whole_liquid_mass(short_runs):
+    s = _summary(short_runs["rigid"])
+    assert s["ranks"]["fem"] == 0 and "fem" not in s  # the particle program alone
+    from scene.case import load_case
+
+    case = load_case(DEFAULT, ["structure.response=rigid"])
+    fl = case["fluid"]
+    mass = s["particles"]["fluid"] * fl["rest_density"] * fl["spacing"] ** 3
+    exc = case["effects"]["base_excitation"]
+    with h5py.File(short_runs["rigid"] / "timeseries.h5") as f:
+        t = f["time"][()]
+        force = f["tank_force"][()][:, 0]
+        outside = f["particles_outside"][()]
+    window = (t > 0.25) & (t <= 0.35)
+    a_g = np.where(t > exc["start"], exc["amplitude"][0] * np.sin(2 * np.pi * (t - exc["start"]) / exc["period"]), 0)
+    region = case["fluid"]["regions"][0]
+    expected = sloshing.rigid_tank_force(t, a_g, mass, region["radius"], region["height"])
+    ratio = force[window].mean() / expected[window].mean()
+    print(f"rigid tank: mean F_x over 0.25-0.35 s = {ratio:.4f} of potential theory's "
+          f"(-m a_g would be {force[window].mean() / (-mass * a_g[window]).mean():.4f})")
+    assert ratio == pytest.approx(1.0, abs=0.05)
+    assert outside.max() == 0
+
+
+# ----------------------------------------------------------------------------- slow: full size
+FILL, RADIUS, GAUGE_R = 0.8, 0.5, 0.45
+LINEAR = ["--set", "effects.base_excitation.amplitude=[0.0981, 0.0, 0.0]", "--set", "output.plots=false"]
+
+
+def _linear_end(case) -> float:
+    return case["effects"]["base_excitation"]["start"] + 4 * sloshing.first_period(RADIUS, FILL)
+
+
+@pytest.fixture(scope="module")
+def linear_runs(tmp_path_factory):
+    from scene.case import load_case
+
+    end = _linear_end(load_case(CASE))
+    out = {}
+    for tank in ("elastic", "rigid"):
+        folder = tmp_path_factory.mktemp(f"linear_{tank}")
+        proc = run_case(CASE, folder, *LINEAR, "--set", f"time.end={end:.4f}",
+                        "--set", f"structure.response={tank}", timeout=5400)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        out[tank] = folder
+    return out
+
+
+def linear_response_errors(folder, case) -> dict:
+    """Envelope ratio per excitation period (2 to 4) and phase lag (in periods) of the gauge
+    difference eta_east - eta_west against the modal solution (3 modes, at the gauges' radius)."""
+    exc = case["effects"]["base_excitation"]
+    T = exc["period"]
+    with h5py.File(folder / "timeseries.h5") as f:
+        t = f["time"][()]
+        diff = f["eta_east"][()] - f["eta_west"][()]
+    on = t >= exc["start"]
+    t, diff = t[on] - exc["start"], diff[on]
+    diff = diff - diff[0]  # the fill's own level difference at the start
+    a = exc["amplitude"][0] * np.sin(2 * np.pi * t / T)
+    theory = 2 * sloshing.wall_elevation(t, a, RADIUS, FILL, r=GAUGE_R, n_modes=3)
+    envelope = []
+    for k in (1, 2, 3):
+        period = (t >= k * T) & (t < (k + 1) * T)
+        envelope.append(np.abs(diff[period]).max() / np.abs(theory[period]).max())
+    dt = np.median(np.diff(t))
+    lags = np.arange(-int(0.5 * T / dt), int(0.5 * T / dt) + 1)
+    late = t >= T
+    corr = [np.dot(np.roll(diff, -k)[late], theory[late]) for k in lags]
+    return {"envelope": envelope, "phase_periods": float(lags[int(np.argmax(corr))] * dt / T)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tank", ["elastic", "rigid"])
+def test_linear_response_follows_the_modal_solution(linear_runs, tank):
+    from scene.case import load_case
+
+    case = load_case(CASE, ["effects.base_excitation.amplitude=[0.0981, 0.0, 0.0]"])
+    err = linear_response_errors(linear_runs[tank], case)
+    print(f"{tank}: envelope / theory in periods 2-4 = {np.round(err['envelope'], 3)}, "
+          f"phase lag {err['phase_periods']:+.3f} T")
+    assert all(abs(e - 1) < 0.10 for e in err["envelope"])
+    assert abs(err["phase_periods"]) < 0.10
+
+
+RESOLUTIONS = (0.0625, 0.05)
+
+
+@pytest.fixture(scope="module")
+def impact_runs(tmp_path_factory):
+    out = {}
+    for dp in RESOLUTIONS:
+        folder = tmp_path_factory.mktemp(f"impact_{dp}")
+        proc = run_case(CASE, folder, "--set", f"fluid.spacing={dp}", timeout=5400)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        out[dp] = folder
+    return out
+
+
+def spectral_period(t: np.ndarray, x: np.ndarray, near: float) -> float:
+    """The period (s) of the strongest spectral line of x(t) within +-30 % of ``near``: the
+    zero-padded periodogram's peak (resolution far below the record's 1/duration)."""
+    from scipy.signal import periodogram
+
+    t_uniform = np.linspace(t[0], t[-1], len(t))
+    xu = np.interp(t_uniform, t, x)
+    freq, power = periodogram(xu - xu.mean(), fs=1.0 / (t_uniform[1] - t_uniform[0]), nfft=2 ** 20,
+                              window="hann")
+    band = (freq > 1 / (1.3 * near)) & (freq < 1 / (0.7 * near))
+    return float(1.0 / freq[band][np.argmax(power[band])])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dp", RESOLUTIONS)
+def test_roof_impacts_stay_stable(impact_runs, dp):
+    s = _summary(impact_runs[dp])
+    impacts, budget = s["impacts"], s["energy_budget"]
+    print(f"dp = {dp}: {impacts['impact_count']} impacts, first contact {impacts['first_contact_s']} s, "
+          f"peak {impacts['peak_pressure_Pa']:.0f} Pa, max impulse {impacts['max_impulse_Pa_s']:.1f} Pa s; "
+          f"fluid integration residual {budget['fluid_integration_residual_J']:+.2f} J of "
+          f"{budget['input_work_J']:.1f} J input")
+    assert s["status"] == "ok"  # no NaN: the run's own finite checks
+    assert impacts["impact_count"] >= 5
+    with h5py.File(impact_runs[dp] / "timeseries.h5") as f:
+        assert f["particles_outside"][()].max() == 0
+        density = f["density_range"][()]
+        assert density[:, 0].min() > 0.9 and density[:, 1].max() < 1.1
+        assert np.all(np.isfinite(f["p_roof_wall"][()]))
+    # what the fluid's effects booked accounts for its energy change (the integration residual)
+    assert abs(budget["fluid_integration_residual_J"]) < 0.05 * budget["input_work_J"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "the wall-weight boundary is not energy-conjugate: from 0.2 to 3.0 s (dp = 0.05 m) its terms put "
+    "+33.5 J into the fluid (wall pressure +293 J, repulsion -74 J, wall continuity -186 J of internal "
+    "energy) while the structure takes 0.03 J through the interface, so the budget misses by 0.30 of "
+    "the 95 J of input work; the fluid's own bookkeeping closes to 2.3 J (2.4 %)"))
+@pytest.mark.parametrize("dp", RESOLUTIONS)
+def test_energy_budget_closes_across_the_interface(impact_runs, dp):
+    budget = _summary(impact_runs[dp])["energy_budget"]
+    print(f"dp = {dp}: residual {budget['residual_fraction_of_input']:+.3f} of the input work")
+    assert abs(budget["residual_fraction_of_input"]) < 0.05
+
+
+@pytest.mark.slow
+def test_pressure_and_wall_motion_repeat_at_the_input_period(impact_runs):
+    from scene.case import load_case
+
+    case = load_case(CASE)
+    exc = case["effects"]["base_excitation"]
+    with h5py.File(impact_runs[0.05] / "timeseries.h5") as f:
+        t, p = f["time"][()], f["p_wall_mid_depth"][()]
+        ts, u = f["structure/time"][()], f["structure/wall_east_mid_depth_displacement"][()][:, 0]
+    on, on_s = t > exc["start"] + exc["period"], ts > exc["start"] + exc["period"]
+    for name, period in (("wall pressure", spectral_period(t[on], p[on], exc["period"])),
+                         ("wall displacement", spectral_period(ts[on_s], u[on_s], exc["period"]))):
+        print(f"{name}: spectral period {period:.4f} s, input {exc['period']:.4f} s")
+        assert period == pytest.approx(exc["period"], rel=0.02)
