@@ -2,9 +2,11 @@
 # environment on first use, reuse it afterwards, and set the environment that
 # makes numba and MPI behave the same on every machine.
 set -euo pipefail
+# EXTRAS (e.g. "test", set by scripts/test) names optional dependency groups to install too.
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
-STAMP="$VENV/.installed-$(sha256sum "$ROOT/pyproject.toml" | cut -c1-16)"
+EXTRAS="${EXTRAS:-}"
+STAMP="$VENV/.installed-${EXTRAS:-base}-$(sha256sum "$ROOT/pyproject.toml" | cut -c1-16)"
 if [ ! -f "$STAMP" ]; then
     PY="${PYTHON:-python3}"
     if [ ! -x "$VENV/bin/python" ]; then
@@ -12,8 +14,8 @@ if [ ! -f "$STAMP" ]; then
         "$PY" -m venv "$VENV"
     fi
     "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
-    "$VENV/bin/python" -m pip install --quiet -e "$ROOT" >&2
-    rm -f "$VENV"/.installed-*
+    "$VENV/bin/python" -m pip install --quiet -e "$ROOT${EXTRAS:+[$EXTRAS]}" >&2
+    rm -f "$VENV"/.installed-"${EXTRAS:-base}"-*
     touch "$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"

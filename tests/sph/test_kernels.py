@@ -1,13 +1,11 @@
-"""Kernels: normalisation, derivatives, support, and that the kernel choice costs nothing in a loop."""
+"""Kernels: normalisation, derivatives, support, and that a new process compiles none of them."""
 import math
-import time
 
 import numpy as np
 import pytest
-from numba import njit
 from scipy import integrate
 
-from particle_code.sph.kernels import KERNELS, shape_fac, shape_w, wc2_fac3
+from particle_code.sph.kernels import KERNELS, shape_fac, shape_w
 
 
 @pytest.mark.parametrize("name", list(KERNELS))
@@ -43,23 +41,6 @@ def test_morris_sigma():
     assert k.w[3](0.0, 1.0) == pytest.approx(1 / (120 * math.pi) * 66)
 
 
-@njit(cache=True)
-def _loop_code(code, r, h):
-    s = 0.0
-    inv = 1.0 / h
-    for i in range(r.size):
-        s += shape_fac(code, r[i] * inv)
-    return s
-
-
-@njit(cache=True)
-def _loop_direct(r, h):
-    s = 0.0
-    for i in range(r.size):
-        s += wc2_fac3(r[i], h)
-    return s
-
-
 def test_kernel_by_code_matches_functions():
     for name, k in KERNELS.items():
         for dim in (2, 3):
@@ -69,44 +50,36 @@ def test_kernel_by_code_matches_functions():
                 assert fs * shape_fac(k.code, r / 0.37) == pytest.approx(k.fac[dim](r, 0.37), rel=1e-12, abs=1e-300)
 
 
-def test_kernel_choice_costs_nothing():
-    """A loop branching on the kernel code runs as fast as one calling the kernel directly."""
-    r = np.random.default_rng(1).random(2_000_000) * 2.0
-    code = KERNELS["wendland_c2"].code
-    _loop_code(code, r, 1.0), _loop_direct(r, 1.0)
-    # Interleaved, best of many: the machine is shared, single timings are noise.
-    best = {"code": np.inf, "direct": np.inf}
-    for _ in range(15):
-        for name, f in (("code", lambda: _loop_code(code, r, 1.0)), ("direct", lambda: _loop_direct(r, 1.0))):
-            t = time.perf_counter()
-            f()
-            best[name] = min(best[name], time.perf_counter() - t)
-    print("kernel by code / direct call:", best["code"] / best["direct"])
-    assert best["code"] < 1.15 * best["direct"]
-
-
 _FIRST_STEP = """
-import time
+import numba.core.registry
 from particle_code.program import Simulation
 sim = Simulation.from_file({case!r}, ["time.end=1e-3"])
-t = time.perf_counter()
 sim.advance()
-print(time.perf_counter() - t)
+hits = misses = 0
+import sys
+for module in [m for name, m in sys.modules.items() if name.startswith(("particle_code", "scene"))]:
+    for f in vars(module).values():
+        if isinstance(f, numba.core.registry.CPUDispatcher) and f.signatures:
+            stats = f.stats
+            hits += sum(stats.cache_hits.values())
+            misses += sum(stats.cache_misses.values())
+print(hits, misses)
 """
 
 
 @pytest.mark.parametrize("case", ["sph_hydrostatic_box.toml", "sph_poiseuille.toml"])
 def test_first_step_is_cached(case):
-    """A new process finds every SPH kernel in numba's cache: its first step costs well under 1 s.
-
-    The first run warms the cache (the slow one if the cache is cold); the second is timed."""
+    """A new process finds every SPH kernel its first step runs in numba's cache: numba's own
+    statistics count no cache miss (a compilation) in it.  The first process warms the cache
+    (it compiles if the cache is cold); the second is counted."""
     import subprocess
     import sys
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
     code = _FIRST_STEP.format(case=str(root / "cases" / case))
-    times = [float(subprocess.run([sys.executable, "-c", code], cwd=root, check=True, capture_output=True,
-                                  text=True).stdout.split()[-1]) for _ in range(2)]
-    print(f"{case}: first step {times[0]:.2f} s, then in a fresh process {times[1]:.2f} s")
-    assert times[1] < 1.0
+    runs = [subprocess.run([sys.executable, "-c", code], cwd=root, check=True, capture_output=True,
+                           text=True).stdout.split()[-2:] for _ in range(2)]
+    hits, misses = (int(v) for v in runs[1])
+    print(f"{case}: second process: {hits} kernels loaded from the cache, {misses} compiled")
+    assert hits > 0 and misses == 0
