@@ -139,6 +139,7 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             sim.restore(saved["t"], saved["steps"], saved["sets"])
             patches.move(saved["interface"]["displacement"], saved["interface"]["velocity"])
             _restore_series(series, saved["series"])
+            sim.restore_probes(series)
         snapshots = ParticleSnapshots(out_dir, state.dim) if link.leader and state.particle_sets() else None
         snap_dt = case["output"]["snapshot_interval"] or math.inf
         next_snap = state.t + snap_dt
@@ -270,7 +271,7 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             saved = dict(np.load(path))
             solver.state = State(float(saved["t"]), saved["u"], saved["v"], saved["a"], saved["f"])
             solver.work, solver.dissipated = float(saved["work"]), float(saved["dissipated"])
-            solver.interface_work = float(saved["interface_work"])
+            solver.interface_work, solver._f_interface = float(saved["interface_work"]), saved["f_interface"]
             solver._e0 = float(saved["e0"])
         first = int(saved["step"]) if saved else 0
         setup_time = time.perf_counter() - start
@@ -339,7 +340,8 @@ def _write_fem_checkpoint(out_dir: Path, step: int, solver, series: TimeSeries) 
     folder.mkdir(parents=True, exist_ok=True)
     s = solver.state
     data = {"step": step, "t": s.t, "u": s.u, "v": s.v, "a": s.a, "f": s.f, "work": solver.work,
-            "interface_work": solver.interface_work, "dissipated": solver.dissipated, "e0": solver._e0,
+            "interface_work": solver.interface_work, "f_interface": solver._f_interface,
+            "dissipated": solver.dissipated, "e0": solver._e0,
             **{f"series_{k}": v for k, v in _series_state(series).items()}}
     tmp = folder / "fem.tmp.npz"
     np.savez(tmp, **data)

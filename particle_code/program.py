@@ -213,6 +213,14 @@ class Simulation:
                                getattr(probe, "doc", "") + ("" if c is None else f": {c}"),
                                getattr(probe, "attrs", None))
 
+    def restore_probes(self, series: TimeSeries) -> None:
+        """Probes that accumulate (``restore``) continue from the last sample of restored series."""
+        if not series.time:
+            return
+        for name, probe in self.probes:
+            if hasattr(probe, "restore"):
+                probe.restore({c: series.values[f"{name}/{c}"][-1] for c in probe.components})
+
     def output_state(self):
         """The state to sample and write: on several ranks the whole fluid gathered on rank 0
         (collective; None on the other ranks)."""

@@ -7,7 +7,8 @@ the 100 gal excitation, and the same with the structure held rigid:
 - the early hydrodynamic force of the rigid tank against potential theory (impulsive mass plus
   three convective modes, scene/sloshing.rigid_tank_force) within 5 %: before the waves
   respond it is the impulsive mass, 0.705 of the liquid's here, that pushes;
-- the first sloshing period is computed from the fill (summary "excitation").
+- the first sloshing period is computed from the fill (summary "excitation");
+- a run stopped at its checkpoint and continued equals the uninterrupted one.
 
 Slow (-m slow), at the case's own resolution: the linear response at 10 gal against the modal
 solution, the periods of the 100 gal run, and the roof-impact hard case at two resolutions.
@@ -21,12 +22,13 @@ import numpy as np
 import pytest
 
 from scene import sloshing
-from tests.conftest import CASES, run_case
+from tests.conftest import CASES, assert_same_histories, run_case
 
 pytestmark = pytest.mark.mpi
 DEFAULT = CASES / "default.toml"
 CASE = CASES / "roof_impact_tank.toml"
-SHORT = ["--set", "time.end=0.35", "--set", "output.snapshot_interval=0.05", "--set", "output.plots=false"]
+SHORT = ["--set", "time.end=0.35", "--set", "output.snapshot_interval=0.05", "--set", "output.plots=false",
+         "--set", "coupling.checkpoint_interval=175"]  # a checkpoint at 0.28 s
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +65,26 @@ def test_interface_force_is_base_shear_plus_structure_inertia(short_runs):
     print(f"max |F_fluid - (base shear + inertia)| = {mismatch:.3g} N of {scale:.3g} N")
     assert scale > 100.0  # the excitation is on: a real horizontal load
     assert mismatch < 0.02 * scale
+
+
+def test_restart_continues_the_run(short_runs, tmp_path):
+    """Stopped at 0.28 s and continued from its checkpoint, the coupled tank ends where the
+    uninterrupted run does: the structure to round-off, the fluid's energy budget (its sums
+    and the energy at the start restored from the series) likewise."""
+    half, rest = tmp_path / "half", tmp_path / "rest"
+    proc = run_case(DEFAULT, half, *SHORT, "--set", "time.end=0.28", timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    proc = run_case(DEFAULT, rest, *SHORT, "--restart", str(half), timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    full = short_runs["elastic"]
+    u_full, u_rest = (np.load(f / "structure_displacement.npy") for f in (full, rest))
+    print(f"structure displacement: max |restarted - full| = {np.abs(u_rest - u_full).max():.3g} "
+          f"of {np.abs(u_full).max():.3g} m")
+    # the restarted fluid is re-sorted into cell order: its sums run in another order, so the two
+    # runs agree to the round-off that reordering leaves (as the 1- and 2-rank runs do)
+    assert np.abs(u_rest - u_full).max() <= 1e-9 * np.abs(u_full).max()
+    assert_same_histories(full, rest, ("energy/residual", "energy/work_base_excitation", "energy/total",
+                                       "eta_east", "structure/base_shear", "structure/energy/interface_work"))
 
 
 def test_rigid_tank_early_force_is_the_whole_liquid_mass(short_runs):
