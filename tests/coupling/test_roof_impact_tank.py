@@ -87,7 +87,7 @@ def test_restart_continues_the_run(short_runs, tmp_path):
                                        "eta_east", "structure/base_shear", "structure/energy/interface_work"))
 
 
-def test_rigid_tank_early_force_is_the_whole_liquid_mass(short_runs):
+def test_rigid_tank_early_force_follows_potential_theory(short_runs):
     s = _summary(short_runs["rigid"])
     assert s["ranks"]["fem"] == 0 and "fem" not in s  # the particle program alone
     from scene.case import load_case
