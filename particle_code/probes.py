@@ -27,16 +27,22 @@ PROBES = {
 }
 
 
+def wall_region(spec: dict, case: dict) -> tuple[str | None, np.ndarray, np.ndarray]:
+    """(wall name or None, box_min, box_max) of a probe on a wall region; the box is everywhere
+    where the probe gives none (m)."""
+    dim = case["case"]["dimension"]
+    lo = np.full(dim, -np.inf) if spec["box_min"] is None else np.asarray(spec["box_min"], float)
+    hi = np.full(dim, np.inf) if spec["box_max"] is None else np.asarray(spec["box_max"], float)
+    return spec["wall"], lo, hi
+
+
 class WallForce:
     unit = "N"
     doc = "force of the particles (fluid and grains) on a wall region"
 
     def __init__(self, spec: dict, case: dict):
-        dim = case["case"]["dimension"]
-        self.shape = (dim,)
-        self.wall = spec["wall"]
-        self.lo = np.full(dim, -np.inf) if spec["box_min"] is None else np.asarray(spec["box_min"], float)
-        self.hi = np.full(dim, np.inf) if spec["box_max"] is None else np.asarray(spec["box_max"], float)
+        self.shape = (case["case"]["dimension"],)
+        self.wall, self.lo, self.hi = wall_region(spec, case)
 
     def sample(self, state, t) -> np.ndarray:
         return self.sample_local(state, None)
@@ -81,10 +87,7 @@ class WallPressureMap:
     doc = "pressure on the wall vertices of a region"
 
     def __init__(self, spec: dict, case: dict):
-        dim = case["case"]["dimension"]
-        self.wall = spec["wall"]
-        self.lo = np.full(dim, -np.inf) if spec["box_min"] is None else np.asarray(spec["box_min"], float)
-        self.hi = np.full(dim, np.inf) if spec["box_max"] is None else np.asarray(spec["box_max"], float)
+        self.wall, self.lo, self.hi = wall_region(spec, case)
         self.vertices = None
 
     def attach(self, step, state) -> None:
