@@ -15,10 +15,12 @@ from scene.excitation import PARAMETERS as EXCITATION_PARAMETERS, GroundMotion
 from scene.schema import Vector
 
 
-@njit(cache=True, parallel=True)
+# Serial on purpose (as the integrators): a memory-bound sweep is cheaper than waking the
+# thread pool (the parallel form took 6.5 ms a step for 62k particles on the shared 2 cores).
+@njit(cache=True)
 def add_uniform_acceleration(acceleration, a):
     """acceleration[i] += a for every particle (m/s^2)."""
-    for i in prange(acceleration.shape[0]):
+    for i in range(acceleration.shape[0]):
         for k in range(acceleration.shape[1]):
             acceleration[i, k] += a[k]
 

@@ -54,12 +54,9 @@ class DecompositionError(ValueError):
 class SlabDecomposition:
     """The split of the fluid among the ranks of ``comm`` (see the module doc); ``width`` (m) of the ghost layers."""
 
-    def __init__(self, comm, case: dict):
-        from .sph.constants import fluid_constants
-
+    def __init__(self, comm, case: dict, fl):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
-        fl = fluid_constants(case)
         self.period = np.ascontiguousarray(fl.period)
         skin = case["effects"].get("fluid_neighbours", {}).get("skin", 0.1)
         self.skin = fl.support * skin

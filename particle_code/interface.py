@@ -11,8 +11,9 @@ three vertices of each triangle this rank owns into ``triangle_load``
 assembled from all triangles in triangle order (``vertex_forces``), so that
 they do not depend on how many particle ranks computed them.  Particles that
 touch the interface as a wall (the ``fem_interface`` entry of ``[[walls]]``)
-put their reaction on the wall mesh's vertices (``state.wall_loads``, SPH wall
-terms and DEM wall contacts); ``wall_vertex_loads`` reads the interface's part.
+put their reaction on the wall mesh's vertices (``state.wall_loads``,
+``walls.loads``: the SPH wall terms; the DEM wall contacts do not scatter
+theirs); ``wall_vertex_loads`` reads the interface's part.
 """
 from __future__ import annotations
 

@@ -12,6 +12,12 @@ the 3^dim adjacent ones.  ``build_cell_list`` returns
 
 Pair kernels loop in gather form over ``adjacent_cells``; permuting the particle
 arrays by ``order`` (``ParticleSet.permute``) keeps neighbours close in memory.
+
+The CSR machinery is shared by every neighbour structure of the particle
+program: ``counting_sort`` (integer keys -> order and row offsets; the cell
+lists, the DEM pair list's transpose) and ``csr_transpose`` (the rows of each
+column of a CSR list; the SPH wall-particle pairs, the wall bins of
+``walls.query.bins``).
 """
 from __future__ import annotations
 
@@ -62,20 +68,54 @@ def _cell_indices(positions, origin, cell_size, nx, ny, nz):
 
 
 @njit(cache=True)
-def _counting_sort(cell_of, ncells):
-    n = cell_of.shape[0]
-    cell_start = np.zeros(ncells + 1, dtype=np.int64)
-    for i in range(n):
-        cell_start[cell_of[i] + 1] += 1
-    for c in range(ncells):
-        cell_start[c + 1] += cell_start[c]
-    fill = cell_start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        c = cell_of[i]
+def _key_start(keys, n_keys):
+    """CSR offsets of integer keys in [0, n_keys): start[c] = number of keys below c (n_keys + 1,)."""
+    start = np.zeros(n_keys + 1, dtype=np.int64)
+    for i in range(keys.shape[0]):
+        start[keys[i] + 1] += 1
+    for c in range(n_keys):
+        start[c + 1] += start[c]
+    return start
+
+
+@njit(cache=True)
+def counting_sort(keys, n_keys):
+    """Stable counting sort of the integer ``keys`` (each in [0, n_keys)): (order, start), O(N + n_keys).
+
+    The indices of the entries with key c are ``order[start[c]:start[c+1]]``, in
+    increasing order.  The one sort of the cell lists here and of the DEM pair
+    list's transpose (its slots by second grain: a CSR list's slots are in row
+    order already); ``csr_transpose`` is the same sort writing rows for slots.
+    """
+    start = _key_start(keys, n_keys)
+    fill = start[:-1].copy()
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    for i in range(keys.shape[0]):
+        c = keys[i]
         order[fill[c]] = i
         fill[c] += 1
-    return order, cell_start
+    return order, start
+
+
+@njit(cache=True)
+def csr_transpose(start, cols, n_cols, rows_t):
+    """Transpose of a CSR pattern (row i lists the columns ``cols[start[i]:start[i+1]]``): returns start_t.
+
+    Column j's rows go to ``rows_t[start_t[j]:start_t[j+1]]`` (``rows_t`` as long as
+    ``cols``, of the caller's integer type), in increasing order: ``counting_sort``
+    of the columns with each entry's row written in place of its slot (fused: a
+    sort then a gather of the rows took three times as long at 4e6 pairs).  The
+    SPH wall-particle pair list seen from the wall particles, and the wall bins'
+    cells from the cells' bins (``walls.query.bins``).
+    """
+    start_t = _key_start(cols, n_cols)
+    fill = start_t[:-1].copy()
+    for i in range(start.shape[0] - 1):
+        for k in range(start[i], start[i + 1]):
+            j = cols[k]
+            rows_t[fill[j]] = i
+            fill[j] += 1
+    return start_t
 
 
 def build_cell_list(positions: np.ndarray, cell_size: float):
@@ -98,7 +138,7 @@ def build_cell_list(positions: np.ndarray, cell_size: float):
             f"for {n} points: particles have flown apart")
     nx, ny, nz = int(counts[0]), int(counts[1]), int(counts[2])
     cell_of = _cell_indices(positions, lo, cell_size, nx, ny, nz)
-    order, cell_start = _counting_sort(cell_of, ncells)
+    order, cell_start = counting_sort(cell_of, ncells)
     return order, cell_start, cell_of, (lo, float(cell_size), nx, ny, nz)
 
 
@@ -292,7 +332,7 @@ class CellList:
     def __init__(self, positions: np.ndarray, grid: Grid):
         self.grid = grid
         self.cell_of = cell_indices(positions, grid.origin, grid.cell_size, grid.counts)
-        self.order, self.cell_start = _counting_sort(self.cell_of, grid.ncells)
+        self.order, self.cell_start = counting_sort(self.cell_of, grid.ncells)
 
 
 @njit(cache=True, inline="always", fastmath=True)
@@ -386,20 +426,6 @@ def max_displacement(x, xref, period):
     return np.sqrt(best)
 
 
-@njit(cache=True)
-def _transpose(start, pairs, n_source, start_t, pairs_t):
-    for k in range(pairs.shape[0]):
-        start_t[pairs[k] + 1] += 1
-    for j in range(n_source):
-        start_t[j + 1] += start_t[j]
-    fill = start_t[:-1].copy()
-    for i in range(start.shape[0] - 1):
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            pairs_t[fill[j]] = i
-            fill[j] += 1
-
-
 class TransposedPairList:
     """The pair list seen from the source side: for source j, the destinations i that list j.
 
@@ -408,9 +434,8 @@ class TransposedPairList:
     """
 
     def __init__(self, pl: PairList, n_source: int, n_dest: int):
-        self.start = np.zeros(n_source + 1, dtype=np.int64)
         self.pairs = np.empty(pl.pairs.shape[0], dtype=np.int32 if n_dest < 2**31 else np.int64)
-        _transpose(pl.start, pl.pairs, n_source, self.start, self.pairs)
+        self.start = csr_transpose(pl.start, pl.pairs, n_source, self.pairs)
 
     @property
     def count(self) -> int:

@@ -34,7 +34,13 @@ class SimulationFailed(RuntimeError):
 
 
 class ParticleState:
-    """Everything the effects read and write: particle sets, walls, time."""
+    """Everything the effects read and write: particle sets, walls, time, and the per-run
+    context of the effect families.  Every slot is declared here: an effect that attaches
+    anything else fails at once (``__slots__``), so what the step shares is all in one place."""
+
+    __slots__ = ("case", "dim", "t", "steps", "fluid", "grains", "boundary", "walls", "interface",
+                 "decomposition", "gravity", "fluid_constants", "sph", "wall_sph", "wall_tables",
+                 "wall_quadrant_tables", "wall_loads")
 
     def __init__(self, case: dict):
         self.case = case
@@ -43,10 +49,22 @@ class ParticleState:
         self.steps = 0
         self.fluid = None
         self.grains = None
+        self.boundary = None       # the wall particles (particle_walls), a ParticleSet
         self.walls = None
         self.interface = None  # InterfacePatches of a coupled run
         self.decomposition = None  # decomposition.SlabDecomposition when the fluid is split among ranks
         self.gravity = np.zeros(self.dim)
+        # the fluid's constants (h, c0, kernel, masses; sph.constants.Fluid), computed once here
+        self.fluid_constants = None
+        if case.get("fluid") is not None:
+            from .sph.constants import fluid_constants
+
+            self.fluid_constants = fluid_constants(case)
+        self.sph = None            # sph.neighbour_search.SPHContext: grid, pair lists, wall particles
+        self.wall_sph = None       # sph.wall_sheets context of the wall-weight boundary
+        self.wall_tables = None    # sph.wall_tables: the wall-weight tables of this kernel and h/dp
+        self.wall_quadrant_tables = None
+        self.wall_loads = None     # walls.loads: forces on the wall vertices this step
 
     def particle_sets(self) -> list:
         return [s for s in (self.fluid, self.grains) if s is not None]
@@ -82,7 +100,7 @@ class Simulation:
         if case.get("fluid") is not None:
             from .sph.setup import create_fluid
 
-            state.fluid = create_fluid(case)
+            state.fluid = create_fluid(case, state.fluid_constants)
         if case.get("granular") is not None:
             from .dem.setup import create_grains
 
@@ -104,7 +122,7 @@ class Simulation:
 
             if state.grains is not None:
                 raise DecompositionError("DEM grains run on one rank; run with --particle-ranks 1")
-            state.decomposition = SlabDecomposition(comm, case)
+            state.decomposition = SlabDecomposition(comm, case, state.fluid_constants)
             state.fluid = state.decomposition.partition(state.fluid)
         self.step.setup(state)
         if state.decomposition is not None:

@@ -37,6 +37,10 @@ CORE_SCHEMA = {
                                 doc="interval of probe samples; default: every step"),
         "progress": Choice(default="auto", choices=("auto", "bar", "log", "none"),
                            doc="progress bar on a terminal (auto), always a bar, log lines, or nothing"),
+        "effect_timing": Choice(default="fused", choices=("fused", "per_effect"),
+                                doc="fused: the SPH pair terms of a phase run in one pass, timed as one entry "
+                                    "(\"a+b\") in summary.json; per_effect: each effect its own pass, timed "
+                                    "alone (slower; to see what each costs)"),
         "plots": Bool(default=True, doc="write a PNG per quantity group of timeseries.h5 into plots/"),
         "impacts": Section(optional=True, doc="impacts read off a wall_pressure_map probe (scene/impacts.py), "
                            "into summary.json", fields={

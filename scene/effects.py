@@ -18,8 +18,15 @@ in phase order.  One step (``Step.advance``) zeroes the accumulators, evaluates
 the rate phases once (neighbours, density, pressure, forces), runs the
 ``"integrate"`` effects (one per particle set: each advances its own set with the
 rates just computed) and then the ``"after_step"`` effects.  Every call is counted
-and timed per effect, so a run can report what each effect cost and an effect
-that is off costs nothing.
+and timed, so a run can report what each effect cost and an effect that is off
+costs nothing.
+
+Effects that one runner can evaluate together name it as ``fused_runner``
+(the SPH pair engine sums the pair terms of a phase in one pass over the pair
+list, ``particle_code.sph.pair_engine``).  The step calls it once per phase for
+all its effects there, timed as one entry named ``"a+b"`` by its members; with
+``fuse=False`` (``[output] effect_timing = "per_effect"``) or a meter installed
+each effect runs alone and is timed alone.
 """
 from __future__ import annotations
 
@@ -56,6 +63,8 @@ class Effect:
     requires: ClassVar[tuple[str, ...]] = ()
     excludes: ClassVar[tuple[str, ...]] = ()
     needs: ClassVar[tuple[str, ...]] = ()
+    # runner(effects, state, t, dt) that evaluates several effects of a phase at once
+    fused_runner: ClassVar = None
 
     def __init__(self, params: dict, case: dict):
         self.params = params
@@ -124,13 +133,19 @@ def check_dependencies(case: dict, file: str | None) -> None:
 class Step:
     """The effects of one program in phase order, with per-effect call counts and times."""
 
-    def __init__(self, effects: list[Effect]):
+    def __init__(self, effects: list[Effect], fuse: bool = True):
         self.effects = effects
+        self.fuse = fuse
         self.by_phase: dict[str, list[Effect]] = defaultdict(list)
         for e in effects:
             self.by_phase[e.phase].append(e)
+        # per phase: effects alone, and lists of the effects sharing a fused runner
+        # (run where the first of them stands)
+        self.plan: dict[str, list] = {phase: _groups(members) for phase, members in self.by_phase.items()}
         self.calls: dict[str, int] = {e.name: 0 for e in effects}
-        self.wall_time: dict[str, float] = {e.name: 0.0 for e in effects}
+        # seconds by timing entry: an effect's name, or "a+b" for a fused group
+        self.wall_time: dict[str, float] = {}
+        self.entry_phase: dict[str, str] = {e.name: e.phase for e in effects}
         # An observer of what each effect adds (an energy budget): begin/end around every
         # effect, before/after_integrate around the integration; None costs nothing.
         self.meter = None
@@ -156,15 +171,31 @@ class Step:
             self.meter.begin(e, state)
         start = time.perf_counter()
         e.run(state, t, dt)
-        self.wall_time[e.name] += time.perf_counter() - start
+        self.wall_time[e.name] = self.wall_time.get(e.name, 0.0) + time.perf_counter() - start
         self.calls[e.name] += 1
         if self.meter is not None:
             self.meter.end(e, state)
 
+    def run_group(self, group: list[Effect], state, t: float, dt: float) -> None:
+        start = time.perf_counter()
+        type(group[0]).fused_runner(group, state, t, dt)
+        key = "+".join(e.name for e in group)
+        self.wall_time[key] = self.wall_time.get(key, 0.0) + time.perf_counter() - start
+        self.entry_phase[key] = group[0].phase
+        for e in group:
+            self.calls[e.name] += 1
+
     def run_phases(self, state, t: float, dt: float, phases=RATE_PHASES) -> None:
+        fused = self.fuse and self.meter is None
         for phase in phases:
-            for e in self.by_phase.get(phase, ()):
-                self.run_effect(e, state, t, dt)
+            for item in self.plan.get(phase, ()):
+                if not isinstance(item, list):
+                    self.run_effect(item, state, t, dt)
+                elif fused:
+                    self.run_group(item, state, t, dt)
+                else:
+                    for e in item:
+                        self.run_effect(e, state, t, dt)
 
     def advance(self, state, t: float, dt: float, before_integrate=None) -> None:
         """One time step from t to t + dt: rates at t, integration, then after_step.
@@ -187,9 +218,26 @@ class Step:
         return min((e.max_time_step(state) for e in self.effects), default=float("inf"))
 
 
+def _groups(effects: list[Effect]) -> list:
+    """``effects`` with those sharing a fused runner gathered into one list at the first one's place."""
+    out: list = []
+    by_runner: dict = {}
+    for e in effects:
+        runner = type(e).fused_runner
+        if runner is None:
+            out.append(e)
+        elif runner in by_runner:
+            by_runner[runner].append(e)
+        else:
+            by_runner[runner] = [e]
+            out.append(by_runner[runner])
+    return [item[0] if isinstance(item, list) and len(item) == 1 else item for item in out]
+
+
 def compose(case: dict, program: str) -> Step:
     """Build the step of ``program`` from the effects the case names, in phase order."""
     _load_catalogues()
     chosen = [EFFECTS[n] for n in case["effects"] if EFFECTS[n].program in (program, "both")]
     chosen.sort(key=lambda cls: PHASES.index(cls.phase))  # stable: file order within a phase
-    return Step([cls(case["effects"][cls.name], case) for cls in chosen])
+    fuse = case.get("output", {}).get("effect_timing", "fused") == "fused"
+    return Step([cls(case["effects"][cls.name], case) for cls in chosen], fuse=fuse)

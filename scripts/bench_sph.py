@@ -23,9 +23,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-PHASE_OF = {"fluid_neighbours": "neighbours", "continuity_density": "density", "delta_sph": "density",
-            "tait_eos": "pressure", "pressure_gradient": "forces", "artificial_viscosity": "forces",
-            "gravity": "forces", "leapfrog": "integrate", "particle_walls": "walls"}
 
 
 def case_text(n_target: float, kernel: str) -> tuple[str, float]:
@@ -91,7 +88,8 @@ def run(n_target: float, kernel: str, steps: int, warm: int = 3, skin: float | N
     nb = sim.state.boundary.count
     split = {}
     for name, w in sim.step.wall_time.items():
-        split[PHASE_OF.get(name, name)] = split.get(PHASE_OF.get(name, name), 0.0) + (w - base[name]) / steps
+        phase = "walls" if name == "particle_walls" else sim.step.entry_phase[name]
+        split[phase] = split.get(phase, 0.0) + (w - base[name]) / steps
     walls_extra = (ctx.boundary.wall_time - wall0) / steps
     split["walls"] = split.get("walls", 0.0) + walls_extra
     split["forces"] -= walls_extra  # the extrapolation ran inside the first force effect

@@ -11,47 +11,27 @@ limit: h / (c0 (1 + 0.6 alpha))  (Monaghan 1992, sec. 10).
 """
 from __future__ import annotations
 
-from numba import njit, prange
-
-from scene.effects import Effect, register
+from scene.effects import register
 from scene.schema import Bool, Float
 
 from .neighbour_search import context
-from .kernels import shape_fac
-from .pairs import kernel_args, relative, separation
+from .pair_engine import VECTOR, PairEffect, PairTerm, pair_law
+from .pairs import relative
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def artificial_viscosity_acceleration(code, fscale, inv_h, alpha, beta, c0, x, v, rho, xs, vs, rhos, ms, start,
-                                      pairs, per, acc):
-    """acc[a] -= sum_b ms_b Pi_ab x_ab F_ab (m/s^2), F = (1/r) dW/dr = fscale shape_fac(code, r/h)."""
-    h = 1.0 / inv_h
-    eta2 = 0.01 * h * h
-    for i in prange(x.shape[0]):
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, xs, j, per)
-            wx, wy, wz = relative(v, i, vs, j)
-            vr = wx * dx + wy * dy + wz * dz
-            if vr < 0.0:
-                r2 = dx * dx + dy * dy + dz * dz
-                mu = h * vr / (r2 + eta2)
-                pi = (-alpha * c0 * mu + beta * mu * mu) / (0.5 * (rho[i] + rhos[j]))
-                s = ms[j] * pi * shape_fac(code, r2 ** 0.5 * inv_h)
-                ax -= s * dx
-                ay -= s * dy
-                az -= s * dz
-        acc[i, 0] += fscale * ax
-        acc[i, 1] += fscale * ay
-        if x.shape[1] == 3:
-            acc[i, 2] += fscale * az
+@pair_law(VECTOR)
+def artificial_viscosity_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """-m_j Pi_ij x_ij F (m/s^2); a = (alpha, beta, c0, h, v, v_source, rho, rho_source, m_source)."""
+    alpha, beta, c0, h, v, vs, rho, rhos, ms = a
+    wx, wy, wz = relative(v, i, vs, j)
+    # receding pairs (v_ij.x_ij >= 0) get mu = 0, so Pi = 0: no branch (a branch per pair cost 20 %)
+    mu = h * min(wx * dx + wy * dy + wz * dz, 0.0) / (r2 + 0.01 * h * h)
+    s = ms[j] * (-alpha * c0 * mu + beta * mu * mu) / (0.5 * (rho[i] + rhos[j])) * F
+    return -s * dx, -s * dy, -s * dz
 
 
 @register
-class ArtificialViscosity(Effect):
+class ArtificialViscosity(PairEffect):
     """Monaghan's artificial viscosity (alpha, beta) for shocks and stability."""
 
     name = "artificial_viscosity"
@@ -65,19 +45,16 @@ class ArtificialViscosity(Effect):
     }
     fields = {"fluid": {"acceleration": "dim", "velocity": "dim", "density": 1}}
 
-    def run(self, state, t, dt):
-        ctx = context(state)
+    def pair_terms(self, state, ctx):
         fl, f = ctx.fl, state.fluid
-        code, _, fs, ih = kernel_args(fl)
-        a, b = self.params["alpha"], self.params["beta"]
-        x, v, rho = f["position"], f["velocity"], f["density"]
-        artificial_viscosity_acceleration(code, fs, ih, a, b, fl.c0, x, v, rho, x, v, rho, f["mass"],
-                                          ctx.ff.start, ctx.ff.pairs, ctx.period, f["acceleration"])
+        coef = (float(self.params["alpha"]), float(self.params["beta"]), float(fl.c0), float(fl.h))
+        v, rho = f["velocity"], f["density"]
+        terms = {"fluid": [PairTerm(artificial_viscosity_pair, "acceleration", coef + (v, v, rho, rho, f["mass"]))]}
         if ctx.boundary is not None and self.params["walls"]:
             w = ctx.boundary.ensure(state)
-            artificial_viscosity_acceleration(code, fs, ih, a, b, fl.c0, x, v, rho, w["position"], w["velocity"],
-                                              w["density"], w["mass"], ctx.fb.start, ctx.fb.pairs, ctx.period,
-                                              f["acceleration"])
+            terms["walls"] = [PairTerm(artificial_viscosity_pair, "acceleration",
+                                       coef + (v, w["velocity"], rho, w["density"], w["mass"]))]
+        return terms
 
     def max_time_step(self, state):
         fl = context(state).fl

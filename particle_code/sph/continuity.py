@@ -8,34 +8,22 @@ wall particles with their prescribed velocity (Adami, Hu & Adams 2012, JCP
 """
 from __future__ import annotations
 
-from numba import njit, prange
+from scene.effects import register
 
-from scene.effects import Effect, register
-
-from .neighbour_search import context
-from .kernels import shape_fac
-from .pairs import kernel_args, relative, separation
+from .pair_engine import SCALAR, PairEffect, PairTerm, pair_law
+from .pairs import relative
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def continuity_rate(code, fscale, inv_h, x, v, xs, vs, ms, start, pairs, per, out):
-    """out[a] += sum_b ms[b] (v_a - v_b).x_ab (1/r dW/dr)  (kg/(m^3 s)).
-
-    (1/r) dW/dr = fscale shape_fac(code, r/h) (``kernels.Kernel.scales``); pairs
-    beyond the support (a Verlet skin) contribute 0."""
-    for i in prange(x.shape[0]):
-        acc = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, xs, j, per)
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            wx, wy, wz = relative(v, i, vs, j)
-            acc += ms[j] * shape_fac(code, r * inv_h) * (wx * dx + wy * dy + wz * dz)
-        out[i] += fscale * acc
+@pair_law(SCALAR)
+def continuity_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """m_j (v_i - v_j) . x_ij F (kg/(m^3 s)); a = (v, v_source, m_source)."""
+    v, vs, ms = a
+    wx, wy, wz = relative(v, i, vs, j)
+    return ms[j] * F * (wx * dx + wy * dy + wz * dz)
 
 
 @register
-class ContinuityDensity(Effect):
+class ContinuityDensity(PairEffect):
     """Density rate from the continuity equation (Monaghan 1992)."""
 
     name = "continuity_density"
@@ -44,14 +32,11 @@ class ContinuityDensity(Effect):
     requires = ("fluid_neighbours",)
     fields = {"fluid": {"density_rate": 1, "velocity": "dim", "density": 1}}
 
-    def run(self, state, t, dt):
-        ctx = context(state)
-        fl, f = ctx.fl, state.fluid
-        code, _, fs, ih = kernel_args(fl)
-        x, v = f["position"], f["velocity"]
-        continuity_rate(code, fs, ih, x, v, x, v, f["mass"], ctx.ff.start, ctx.ff.pairs, ctx.period,
-                        f["density_rate"])
+    def pair_terms(self, state, ctx):
+        f = state.fluid
+        v = f["velocity"]
+        terms = {"fluid": [PairTerm(continuity_pair, "density_rate", (v, v, f["mass"]))]}
         if ctx.boundary is not None:
             b = ctx.boundary.pset
-            continuity_rate(code, fs, ih, x, v, b["position"], b["velocity"], b["mass"], ctx.fb.start,
-                            ctx.fb.pairs, ctx.period, f["density_rate"])
+            terms["walls"] = [PairTerm(continuity_pair, "density_rate", (v, b["velocity"], b["mass"]))]
+        return terms

@@ -16,39 +16,23 @@ delta (dimensionless, default 0.1), h (m), c0 (m/s); adds kg/(m^3 s) into ``dens
 """
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
-
-from scene.effects import Effect, register
+from scene.effects import register
 from scene.schema import Choice, Float
 
-from .neighbour_search import context
-from .kernels import shape_fac
-from .pairs import kernel_args, separation
+from .pair_engine import SCALAR, PairEffect, PairTerm, pair_law
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def diffusion_rate(code, fscale, inv_h, coef, rho0, B, g, hydro, x, rho, m, start, pairs, per, out):
-    """out[a] += coef sum_b 2 (rho_b - rho_a - hydro*rho^H_ba) (-r^2 F)/(r^2 + 0.01 h^2) m_b/rho_b,
-    F = (1/r) dW/dr = fscale shape_fac(code, r/h)."""
-    eta2 = 0.01 / (inv_h * inv_h)
-    hfac = rho0 * rho0 / (7.0 * B)  # rho0 / c0^2
-    for i in prange(x.shape[0]):
-        acc = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, x, j, per)
-            r2 = dx * dx + dy * dy + dz * dz
-            psi = rho[j] - rho[i]
-            if hydro:
-                gx = g[0] * dx + g[1] * dy + (g[2] * dz if x.shape[1] == 3 else 0.0)
-                psi += gx * hfac
-            acc += 2.0 * psi * (-r2 * shape_fac(code, r2 ** 0.5 * inv_h)) / (r2 + eta2) * m[j] / rho[j]
-        out[i] += coef * fscale * acc
+@pair_law(SCALAR)
+def diffusion_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """coef 2 (rho_j - rho_i + g.x_ij rho0/c0^2) (-r^2 F)/(r^2 + 0.01 h^2) m_j/rho_j (kg/(m^3 s));
+    a = (coef = delta h c0, eta2 = 0.01 h^2, rho0/c0^2 (0: molteni), gx, gy, gz, rho, m)."""
+    coef, eta2, hfac, gx, gy, gz, rho, m = a
+    psi = rho[j] - rho[i] + (gx * dx + gy * dy + gz * dz) * hfac
+    return coef * 2.0 * psi * (-r2 * F) / (r2 + eta2) * m[j] / rho[j]
 
 
 @register
-class DeltaSPH(Effect):
+class DeltaSPH(PairEffect):
     """Density diffusion of delta-SPH (Molteni & Colagrossi 2009; hydrostatic correction of Fourtakas et al. 2019)."""
 
     name = "delta_sph"
@@ -62,12 +46,11 @@ class DeltaSPH(Effect):
     }
     fields = {"fluid": {"density_rate": 1, "density": 1}}
 
-    def run(self, state, t, dt):
-        ctx = context(state)
+    def pair_terms(self, state, ctx):
         fl, f = ctx.fl, state.fluid
-        g = np.zeros(3)
-        g[:fl.dim] = fl.gravity
-        code, _, fs, ih = kernel_args(fl)
-        diffusion_rate(code, fs, ih, self.params["delta"] * fl.h * fl.c0, fl.rho0, fl.B, g,
-                       self.params["variant"] == "fourtakas", f["position"], f["density"], f["mass"],
-                       ctx.ff.start, ctx.ff.pairs, ctx.period, f["density_rate"])
+        g = [0.0, 0.0, 0.0]
+        g[:fl.dim] = [float(c) for c in fl.gravity]
+        hfac = fl.rho0 / fl.c0 ** 2 if self.params["variant"] == "fourtakas" else 0.0
+        coef = float(self.params["delta"] * fl.h * fl.c0)
+        args = (coef, float(0.01 * fl.h * fl.h), float(hfac), *g, f["density"], f["mass"])
+        return {"fluid": [PairTerm(diffusion_pair, "density_rate", args)]}

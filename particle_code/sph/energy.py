@@ -31,7 +31,6 @@ from collections import defaultdict
 import numpy as np
 from numba import njit
 
-from .constants import fluid_constants
 
 
 @njit(cache=True)
@@ -107,7 +106,7 @@ class EnergyBudgetProbe:
     doc = "fluid energy budget"
 
     def __init__(self, spec: dict, case: dict):
-        self.fl = fluid_constants(case)
+        self.fl = None
         self.background = case["effects"].get("tait_eos", {}).get("background_pressure", 0.0)
         self.meter = None
         self.e0 = None
@@ -115,6 +114,7 @@ class EnergyBudgetProbe:
     def attach(self, step, state) -> None:
         if state.decomposition is not None:
             raise ValueError("probe kind \"energy_budget\" runs on one particle rank (--particle-ranks 1)")
+        self.fl = state.fluid_constants
         self.meter = step.meter = FluidEnergyMeter(step.effects)
         self.components = (["kinetic", "potential", "internal", "total", "residual"]
                            + [f"work_{n}" for n in self.meter.forces] + [f"internal_{n}" for n in self.meter.density])

@@ -17,41 +17,24 @@ error that did not shrink with dp (1.5 % for Wendland C2).
 """
 from __future__ import annotations
 
-from numba import njit, prange
-
-from scene.effects import Effect, register
+from scene.effects import register
 
 from .neighbour_search import context
-from .kernels import shape_fac
-from .pairs import kernel_args, relative, separation
+from .pair_engine import VECTOR, PairEffect, PairTerm, pair_law
+from .pairs import relative
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def laminar_acceleration(code, fscale, inv_h, nu, x, v, rho, xs, vs, rhos, ms, start, pairs, per, acc):
-    """acc[a] += sum_b ms_b nu (rho_a + rho_b)/(rho_a rho_b) F v_ab (m/s^2),
-    F = (1/r) dW/dr = fscale shape_fac(code, r/h)."""
-    for i in prange(x.shape[0]):
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, xs, j, per)
-            wx, wy, wz = relative(v, i, vs, j)
-            r2 = dx * dx + dy * dy + dz * dz
-            f = shape_fac(code, r2 ** 0.5 * inv_h)
-            s = ms[j] * nu * (rho[i] + rhos[j]) / (rho[i] * rhos[j]) * f
-            ax += s * wx
-            ay += s * wy
-            az += s * wz
-        acc[i, 0] += fscale * ax
-        acc[i, 1] += fscale * ay
-        if x.shape[1] == 3:
-            acc[i, 2] += fscale * az
+@pair_law(VECTOR)
+def laminar_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """m_j nu (rho_i + rho_j)/(rho_i rho_j) F v_ij (m/s^2); a = (nu, v, v_source, rho, rho_source, m_source)."""
+    nu, v, vs, rho, rhos, ms = a
+    wx, wy, wz = relative(v, i, vs, j)
+    s = ms[j] * nu * (rho[i] + rhos[j]) / (rho[i] * rhos[j]) * F
+    return s * wx, s * wy, s * wz
 
 
 @register
-class LaminarViscosity(Effect):
+class LaminarViscosity(PairEffect):
     """Physical (Newtonian) viscosity with Morris's SPH Laplacian."""
 
     name = "laminar_viscosity"
@@ -60,17 +43,15 @@ class LaminarViscosity(Effect):
     requires = ("fluid_neighbours",)
     fields = {"fluid": {"acceleration": "dim", "velocity": "dim", "density": 1}}
 
-    def run(self, state, t, dt):
-        ctx = context(state)
-        fl, f = ctx.fl, state.fluid
-        code, _, fs, ih = kernel_args(fl)
-        x, v, rho = f["position"], f["velocity"], f["density"]
-        laminar_acceleration(code, fs, ih, fl.nu, x, v, rho, x, v, rho, f["mass"], ctx.ff.start, ctx.ff.pairs,
-                             ctx.period, f["acceleration"])
+    def pair_terms(self, state, ctx):
+        f = state.fluid
+        nu, v, rho = float(ctx.fl.nu), f["velocity"], f["density"]
+        terms = {"fluid": [PairTerm(laminar_pair, "acceleration", (nu, v, v, rho, rho, f["mass"]))]}
         if ctx.boundary is not None:
             w = ctx.boundary.ensure(state)
-            laminar_acceleration(code, fs, ih, fl.nu, x, v, rho, w["position"], w["no_slip_velocity"], w["density"],
-                                 w["mass"], ctx.fb.start, ctx.fb.pairs, ctx.period, f["acceleration"])
+            terms["walls"] = [PairTerm(laminar_pair, "acceleration",
+                                       (nu, v, w["no_slip_velocity"], rho, w["density"], w["mass"]))]
+        return terms
 
     def max_time_step(self, state):
         fl = context(state).fl

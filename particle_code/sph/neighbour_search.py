@@ -37,15 +37,14 @@ from scene.effects import Effect, register
 from scene.schema import Float, Int
 
 from ..neighbours import CellList, PairList, TransposedPairList, make_grid, max_displacement, morton_keys
-from .constants import fluid_constants
 from .pairs import choose_threads
 
 
 class SPHContext:
     """Per-run SPH wiring on ``state.sph``: constants, grid, cell and pair lists, wall particles."""
 
-    def __init__(self, case: dict):
-        self.fl = fluid_constants(case)
+    def __init__(self, fl):
+        self.fl = fl
         self.grid = None
         self.fluid_cells = None
         self.ff = self.fb = self.bf = None
@@ -59,10 +58,9 @@ class SPHContext:
 
 def context(state) -> SPHContext:
     """The SPH context of ``state`` (created on first use)."""
-    ctx = getattr(state, "sph", None)
+    ctx = state.sph
     if ctx is None:
-        ctx = SPHContext(state.case)
-        state.sph = ctx
+        ctx = state.sph = SPHContext(state.fluid_constants)
     return ctx
 
 
@@ -109,7 +107,7 @@ class FluidNeighbours(Effect):
             bnd.invalidate()
         if self._stale(ctx, fluid, bnd):
             self.build(ctx, fluid, bnd)
-        ctx.step = state.steps if hasattr(state, "steps") else ctx.builds
+        ctx.step = state.steps
 
     def build(self, ctx, fluid, bnd) -> None:
         start = time.perf_counter()

@@ -30,15 +30,14 @@ import math
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from scene.effects import Effect, register
 from scene.schema import Bool, Float, Int, SectionList, Vector
 
 from ..fields import ParticleSet
 from .neighbour_search import context
-from .kernels import shape_w
-from .pairs import kernel_args, separation
+from .pair_engine import SCALAR, VECTOR, PairTerm, pair_law, sum_pairs
 from .setup import cylinder_rings, lattice, ring
 
 _REGIONS = {
@@ -53,37 +52,38 @@ _REGIONS = {
 }
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def extrapolate(code, wscale, inv_h, xw, vw, xf, vf, pf, rhof, start, pairs, per, g, rho0, B, background, pw, rhow, vt):
-    """Adami et al. 2012 eq. 22-23, 27: wall pressure pw, density rhow, no-slip velocity vt."""
-    n, dim = xw.shape
-    for i in prange(n):
-        sw = 0.0
-        sp = 0.0
-        sgx = 0.0
-        sv0 = 0.0
-        sv1 = 0.0
-        sv2 = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(xw, i, xf, j, per)
-            wk = shape_w(code, (dx * dx + dy * dy + dz * dz) ** 0.5 * inv_h)  # wscale cancels in the ratios
-            sw += wk
-            sp += pf[j] * wk
-            gx = g[0] * dx + g[1] * dy + (g[2] * dz if dim == 3 else 0.0)
-            sgx += rhof[j] * gx * wk
-            sv0 += vf[j, 0] * wk
-            sv1 += vf[j, 1] * wk
-            if dim == 3:
-                sv2 += vf[j, 2] * wk
-        if sw > 0.0:
-            p = (sp + sgx) / sw
+@pair_law(SCALAR, uses="W")
+def weight_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """W_ij (1/m^dim): the Shepard denominator."""
+    return W
+
+
+@pair_law(SCALAR, uses="W")
+def pressure_sum_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """(p_j + rho_j g.x_ij) W_ij (Pa/m^dim), x_ij = x_wall - x_fluid; a = (p_f, rho_f, gx, gy, gz)."""
+    pf, rhof, gx, gy, gz = a
+    return (pf[j] + rhof[j] * (gx * dx + gy * dy + gz * dz)) * W
+
+
+@pair_law(VECTOR, uses="W")
+def velocity_sum_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """v_j W_ij (m/s / m^dim); a = (v_f,).  The z component repeats y in 2D (``pairs.relative``)."""
+    vf = a[0]
+    k = vf.shape[1] - 1
+    return vf[j, 0] * W, vf[j, 1] * W, vf[j, k] * W
+
+
+@njit(cache=True, fastmath=True)
+def extrapolated_state(sw, sp, sv, vw, rho0, B, background, pw, rhow, vt):
+    """Adami et al. 2012 eq. 22-23, 27 from the Shepard sums: wall pressure pw, density rhow, no-slip velocity vt."""
+    n, dim = vw.shape
+    for i in range(n):
+        if sw[i] > 0.0:
+            p = sp[i] / sw[i]
             pw[i] = p
             rhow[i] = rho0 * max(1.0 + (p - background) / B, 1e-6) ** (1.0 / 7.0)
-            vt[i, 0] = 2.0 * vw[i, 0] - sv0 / sw
-            vt[i, 1] = 2.0 * vw[i, 1] - sv1 / sw
-            if dim == 3:
-                vt[i, 2] = 2.0 * vw[i, 2] - sv2 / sw
+            for q in range(dim):
+                vt[i, q] = 2.0 * vw[i, q] - sv[i, q] / sw[i]
         else:
             pw[i] = background
             rhow[i] = rho0
@@ -139,12 +139,16 @@ class WallParticles:
         if not self.valid:
             start = time.perf_counter()
             ctx, fl, b, f = state.sph, self.fl, self.pset, state.fluid
-            g = np.zeros(3)
-            g[:fl.dim] = getattr(state, "gravity", fl.gravity)
-            code, ws, _, ih = kernel_args(fl)
-            extrapolate(code, ws, ih, b["position"], b["velocity"], f["position"], f["velocity"],
-                        f["pressure"], f["density"], ctx.bf.start, ctx.bf.pairs, ctx.period, g, fl.rho0, fl.B,
-                        self.background, b["pressure"], b["density"], b["no_slip_velocity"])
+            g = [0.0, 0.0, 0.0]
+            g[:fl.dim] = [float(c) for c in getattr(state, "gravity", fl.gravity)]
+            sums = {"weight": np.zeros(b.count), "pressure": np.zeros(b.count),
+                    "velocity": np.zeros((b.count, fl.dim))}
+            terms = [PairTerm(weight_pair, "weight", ()),
+                     PairTerm(pressure_sum_pair, "pressure", (f["pressure"], f["density"], *g)),
+                     PairTerm(velocity_sum_pair, "velocity", (f["velocity"],))]
+            sum_pairs(ctx, b["position"], f["position"], ctx.bf, terms, sums)
+            extrapolated_state(sums["weight"], sums["pressure"], sums["velocity"], b["velocity"], fl.rho0, fl.B,
+                               self.background, b["pressure"], b["density"], b["no_slip_velocity"])
             self.valid = True
             self.wall_time += time.perf_counter() - start
         return self.pset

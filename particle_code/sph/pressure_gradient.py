@@ -10,13 +10,11 @@ Hu & Adams 2012, eq. 27 with m_b = rho0 V_b).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from scene.effects import Effect, register
+from scene.effects import register
 
-from .neighbour_search import context
-from .kernels import shape_fac
-from .pairs import kernel_args, separation
+from .pair_engine import VECTOR, PairEffect, PairTerm, pair_law
 
 
 @njit(cache=True, fastmath=True)
@@ -27,30 +25,16 @@ def over_rho2(p, rho, out):
     return out
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def pressure_acceleration(code, fscale, inv_h, x, pr, xs, prs, ms, start, pairs, per, acc):
-    """acc[a] -= sum_b ms_b (pr_a + prs_b) x_ab F_ab  (m/s^2), pr = p/rho^2, F = (1/r) dW/dr = fscale shape_fac."""
-    for i in prange(x.shape[0]):
-        pa = pr[i]
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, xs, j, per)
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            s = ms[j] * (pa + prs[j]) * shape_fac(code, r * inv_h)
-            ax -= s * dx
-            ay -= s * dy
-            az -= s * dz
-        acc[i, 0] += fscale * ax
-        acc[i, 1] += fscale * ay
-        if x.shape[1] == 3:
-            acc[i, 2] += fscale * az
+@pair_law(VECTOR)
+def pressure_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """-m_j (p_i/rho_i^2 + p_j/rho_j^2) x_ij F (m/s^2); a = (p/rho^2, p/rho^2 of the source, m_source)."""
+    pr, prs, ms = a
+    s = ms[j] * (pr[i] + prs[j]) * F
+    return -s * dx, -s * dy, -s * dz
 
 
 @register
-class PressureGradient(Effect):
+class PressureGradient(PairEffect):
     """Pressure force of weakly compressible SPH, symmetric form."""
 
     name = "pressure_gradient"
@@ -59,16 +43,12 @@ class PressureGradient(Effect):
     requires = ("fluid_neighbours",)
     fields = {"fluid": {"acceleration": "dim", "pressure": 1, "density": 1}}
 
-    def run(self, state, t, dt):
-        ctx = context(state)
-        fl, f = ctx.fl, state.fluid
-        code, _, fs, ih = kernel_args(fl)
-        x = f["position"]
+    def pair_terms(self, state, ctx):
+        f = state.fluid
         pr = over_rho2(f["pressure"], f["density"], np.empty(f.count))
-        pressure_acceleration(code, fs, ih, x, pr, x, pr, f["mass"], ctx.ff.start, ctx.ff.pairs, ctx.period,
-                              f["acceleration"])
+        terms = {"fluid": [PairTerm(pressure_pair, "acceleration", (pr, pr, f["mass"]))]}
         if ctx.boundary is not None:
             b = ctx.boundary.ensure(state)
             prb = over_rho2(b["pressure"], b["density"], np.empty(b.count))
-            pressure_acceleration(code, fs, ih, x, pr, b["position"], prb, b["mass"], ctx.fb.start, ctx.fb.pairs,
-                                  ctx.period, f["acceleration"])
+            terms["walls"] = [PairTerm(pressure_pair, "acceleration", (pr, prb, b["mass"]))]
+        return terms

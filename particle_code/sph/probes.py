@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .constants import fluid_constants
 from .energy import EnergyBudgetProbe
 from .kernels import shape_fac, shape_w
 from .pairs import kernel_args, separation
@@ -29,7 +28,7 @@ class _Probe:
 
     def __init__(self, spec: dict, case: dict):
         self.spec = spec
-        self.fl = fluid_constants(case)
+        self.dim = case["case"]["dimension"]
 
 
 class PressureProbe(_Probe):
@@ -49,13 +48,13 @@ class PressureProbe(_Probe):
         self.point = np.asarray(spec["point"], float)
 
     def sample(self, state, t):
-        f = state.fluid
-        d = _min_image(f["position"] - self.point, self.fl.period)
+        f, fl = state.fluid, state.fluid_constants
+        d = _min_image(f["position"] - self.point, fl.period)
         r = np.sqrt(np.einsum("ij,ij->i", d, d))
-        near = np.nonzero(r < self.fl.support)[0]
+        near = np.nonzero(r < fl.support)[0]
         if near.size == 0:
             return 0.0
-        w = np.array([self.fl.kernel.w[self.fl.dim](ri, self.fl.h) for ri in r[near]])
+        w = np.array([fl.kernel.w[fl.dim](ri, fl.h) for ri in r[near]])
         vol = f["mass"][near] / f["density"][near]
         s = np.sum(w * vol)
         return float(np.sum(f["pressure"][near] * w * vol) / s) if s > 0 else 0.0
@@ -77,8 +76,7 @@ class WaterHeightProbe(_Probe):
         self.top = spec["top"]
 
     def sample(self, state, t):
-        f = state.fluid
-        fl = self.fl
+        f, fl = state.fluid, state.fluid_constants
         x = f["position"]
         lateral = _min_image(x[:, :-1] - self.point[:-1], fl.period[:-1])
         near = np.nonzero(np.sum(lateral ** 2, axis=1) < fl.support ** 2)[0]
@@ -152,9 +150,9 @@ def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, 
     share: the wall particles in its slab, and the (already summed) vertex
     reactions on rank 0 only.
     """
-    fl = fluid_constants(state.case)
+    fl = state.fluid_constants
     out = np.zeros(3)
-    ctx = getattr(state, "sph", None)
+    ctx = state.sph
     if region is None and ctx is not None and ctx.boundary is not None and ctx.bf is not None:
         b = ctx.boundary.ensure(state)
         f = state.fluid
@@ -166,7 +164,7 @@ def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, 
         _wall_particle_forces(code, fs, ih, xb, b["pressure"], b["density"], b["mass"],
                               f["position"], f["pressure"], f["density"], f["mass"], ctx.bf.start,
                               ctx.bf.pairs, ctx.period, inside, out)
-    loads = getattr(state, "wall_loads", None)
+    loads = state.wall_loads
     if loads is not None and state.walls is not None and (split is None or split.rank == 0):
         out[:fl.dim] += loads.force[wall_vertices_in(state.walls, region, lo, hi)].sum(axis=0)
     return out[:fl.dim].copy()
@@ -196,7 +194,7 @@ class ParticlesOutsideProbe(_Probe):
     def sample(self, state, t):
         f = state.fluid
         outside = np.zeros(f.count, bool)
-        wc = getattr(state, "wall_sph", None)
+        wc = state.wall_sph
         if wc is not None and "wall_distance" in f and len(wc.count) == f.count:
             outside |= (wc.count > 0) & (f["wall_distance"].reshape(f.count, -1)[:, 0] < 0.0)
         if state.walls is not None:
@@ -217,7 +215,7 @@ class DensityRangeProbe(_Probe):
 
     def sample(self, state, t):
         rho = state.fluid["density"]
-        return np.array([rho.min(), rho.max()]) / self.fl.rho0 if len(rho) else np.ones(2)
+        return np.array([rho.min(), rho.max()]) / state.fluid_constants.rho0 if len(rho) else np.ones(2)
 
 
 class KineticEnergyProbe(_Probe):
@@ -239,7 +237,7 @@ class MomentumProbe(_Probe):
 
     def __init__(self, spec, case):
         super().__init__(spec, case)
-        self.shape = (self.fl.dim,)
+        self.shape = (self.dim,)
 
     def sample(self, state, t):
         f = state.fluid

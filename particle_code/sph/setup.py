@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..fields import ParticleSet
-from .constants import fluid_constants
 
 
 def lattice(lo, hi, dp: float) -> np.ndarray:
@@ -72,14 +71,13 @@ def tait_density(p, rho0: float, B: float):
     return rho0 * np.power(1.0 + np.asarray(p) / B, 1.0 / 7.0)
 
 
-def create_fluid(case: dict) -> ParticleSet:
+def create_fluid(case: dict, fl) -> ParticleSet:
     """The fluid particle set: position (m), velocity (m/s), mass (kg), density (kg/m^3).
 
     Mass m = rho0 dp^dim (exact mass conservation: masses never change).  With
     ``initial_pressure = "hydrostatic"`` the density follows p = rho0 |g| (z_s - z)
-    through the inverse Tait law, z_s the top of each region.
+    through the inverse Tait law, z_s the top of each region.  ``fl``: the run's ``constants.Fluid``.
     """
-    fl = fluid_constants(case)
     f = case["fluid"]
     dim = fl.dim
     g = float(np.linalg.norm(fl.gravity))

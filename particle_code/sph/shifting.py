@@ -52,7 +52,7 @@ from . import wall_tables as wt
 from . import wall_weight as ww
 from .kernels import shape_fac, shape_w
 from .neighbour_search import context
-from .pairs import kernel_args, relative, separation
+from .pairs import kernel_args, separation
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -97,7 +97,9 @@ def concentration_sums(code, wscale, fscale, inv_h, x, v, rho, xs, vs, rhos, vol
                 rx += drho * ax
                 ry += drho * ay
                 rz += drho * az
-                wx, wy, wz = relative(vs, j, v, i)      # v_b - v_a
+                wx = vs[j, 0] - v[i, 0]                 # v_b - v_a (0 along z in 2D)
+                wy = vs[j, 1] - v[i, 1]
+                wz = vs[j, 2] - v[i, 2] if x.shape[1] == 3 else 0.0
                 uxx += wx * ax
                 uxy += wx * ay
                 uxz += wx * az

@@ -16,7 +16,7 @@ k = m (c0/5)^2 / r0^2.  Raw time-step limit 1/omega0 = sqrt(m/k) (so that
 time.cfl = 0.25 resolves a contact by about 12 steps).
 
 The reaction -m a goes to the vertices of the wall cell barycentrically
-(``wall_weight.wall_loads``).  With ``wall_weight`` on, its nearest-sheet
+(``walls.loads``).  With ``wall_weight`` on, its nearest-sheet
 distances of the current step are reused; otherwise the effect queries the
 walls itself with a cutoff of r0.
 """
@@ -30,8 +30,9 @@ from numba import njit, prange
 from scene.effects import Effect, register
 from scene.schema import Float
 
-from . import wall_weight as ww
 from .neighbour_search import context
+from .wall_sheets import _views, sheet_fields, sheets
+from .wall_weight import _scatter, update_sheets, weight_tables
 
 
 @njit(cache=True, parallel=True)
@@ -74,7 +75,7 @@ class WallRepulsion(Effect):
         super().__init__(params, case)
         dim = case["case"]["dimension"]
         self.fields = {"fluid": {"acceleration": "dim", "velocity": "dim", "mass": 1,
-                                 **ww.sheet_fields(dim)}}
+                                 **sheet_fields(dim)}}
         self.own = "wall_weight" not in case["effects"]
 
     def setup(self, state):
@@ -83,22 +84,22 @@ class WallRepulsion(Effect):
         k = self.params["stiffness"]
         self.k = k if k is not None else fl.mass * (fl.c0 / 5.0) ** 2 / self.r0 ** 2
         if self.own:
-            self.tables = ww.weight_tables(state, "continuous")
+            self.tables = weight_tables(state, "continuous")
 
     def run(self, state, t, dt):
         if state.walls is None:
             raise RuntimeError("effect wall_repulsion needs walls ([[walls]]), the case has none")
         f = state.fluid
         if self.own:
-            wc = ww.update_sheets(state, self.r0 * 1.0001, math.radians(45.0), False, self.tables, False)
+            wc = update_sheets(state, self.r0 * 1.0001, math.radians(45.0), False, self.tables, False)
         else:
-            wc = ww.sheets(state)
-        dist, normal, wvel, _ = ww._views(f, f.dim)
+            wc = sheets(state)
+        dist, normal, wvel, _ = _views(f, f.dim)
         force = np.zeros_like(wc.force)
         repulsion_acceleration(self.k, self.params["damping_ratio"], self.r0, f["mass"], f["velocity"],
                                wc.count, dist, normal, wvel, f["acceleration"], force)
         wc.force += force
-        ww._scatter(state, wc, force)
+        _scatter(state, wc, force)
 
     def max_time_step(self, state):
         fl = context(state).fl

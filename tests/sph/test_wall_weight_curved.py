@@ -34,6 +34,7 @@ import numpy as np
 
 from particle_code.sph import wall_weight as ww
 from particle_code.sph.kernels import KERNELS
+from particle_code.sph.wall_sheets import sheet_fields
 
 
 def _state(x, mesh, h, dp, kernel):
@@ -43,7 +44,7 @@ def _state(x, mesh, h, dp, kernel):
     n, dim = x.shape
     f = ParticleSet("fluid", n, dim)
     f.set("position", x)
-    f.allocate(ww.sheet_fields(dim))
+    f.allocate(sheet_fields(dim))
     kern = KERNELS[kernel]
     fl = types.SimpleNamespace(h=h, dp=dp, kernel=kern, dim=dim, support=kern.support(h))
     st = types.SimpleNamespace(fluid=f, walls=mesh, steps=0, sph=types.SimpleNamespace(fl=fl))

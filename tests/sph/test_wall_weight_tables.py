@@ -18,6 +18,7 @@ import pytest
 
 from particle_code.sph import wall_tables as wt
 from particle_code.sph.kernels import KERNELS
+from particle_code.sph.wall_tables.build import _kernel_funcs
 
 CASES = [(k, d) for k in ("morris_quintic", "wendland_c2") for d in (2, 3)]
 
@@ -208,7 +209,7 @@ def test_lattice_quadrant_closes_the_corner():
     a = 1.0 / hdp
     T = wt.lattice_wall_tables(kernel, dim, hdp)
     Qt = wt.lattice_quadrant_tables(kernel, dim, hdp)
-    w, dwdr, Q = wt._kernel_funcs(kernel, dim)
+    w, dwdr, Q = _kernel_funcs(kernel, dim)
     m = int(np.ceil(Q / a)) + 3
     k = np.arange(-m, m + 1)
     for i1, i2 in ((0, 0), (0, 1), (1, 2)):

@@ -1,0 +1,26 @@
+"""Queries of particles against the wall mesh: cell binning, nearest wall, sphere contacts.
+
+- ``bins``      ``build_wall_bins`` / ``refresh_wall_bins``: a uniform grid of bins
+                listing every cell within cutoff + skin of each bin, so that a
+                point finds its candidate cells in the one bin that holds it.
+- ``nearest``   ``nearest_wall`` (SPH): the closest wall point within the cutoff
+                and its signed distance by the feature's pseudonormal
+                (Baerentzen & Aanaes 2005).
+- ``contacts``  ``sphere_contacts`` (DEM): the thesis steps per triangle (plane,
+                inside-triangle, edge, vertex), one contact per mesh feature,
+                without the shadow contacts of neighbouring small triangles;
+                ``wall_candidates`` / ``candidate_contacts``: the same over a
+                per-sphere list of the cells within radius + skin, made once.
+- ``cells``     the per-cell numba primitives the three share (closest point,
+                feature id, pseudonormal).
+
+The names below are the package's interface; nothing is compiled or built at
+import time.  Units: m, m/s.
+"""
+from .bins import WallBins, build_wall_bins, max_displacement, refresh_wall_bins
+from .contacts import (SphereContacts, WallCandidates, candidate_contacts, sphere_contacts,
+                       wall_candidates)
+from .nearest import WallHits, nearest_wall
+
+__all__ = ["WallBins", "build_wall_bins", "max_displacement", "refresh_wall_bins", "SphereContacts",
+           "WallCandidates", "candidate_contacts", "sphere_contacts", "wall_candidates", "WallHits", "nearest_wall"]

@@ -1,0 +1,376 @@
+"""Sphere-wall contacts, one per touched mesh feature (the DEM query).
+
+The thesis steps per triangle (plane distance, inside-triangle test, then edge,
+then vertex), reported once per mesh FEATURE (see ``walls.mesh`` for the
+feature ids) and without the shadow contacts that a sphere on a floor of many
+small triangles would otherwise feel at the neighbouring triangles' edges and
+vertices.  Gather form over the cells of the sphere centre's bin (``bins``,
+built with a cutoff of at least the largest radius).
+
+A caller that queries the same spheres every step can instead list once, with
+``wall_candidates``, the cells within radius + skin of each sphere and then
+query only those (``candidate_contacts``; Verlet's idea for the wall: valid
+while sphere and wall motion together stay below the skin).  Both go through
+the one kernel, cells in the same increasing order, so they give the same
+contacts to the bit.  Units: m, m/s.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from ..mesh import WallMesh
+from .bins import WallBins, bin_of, check_bins
+from .cells import closest_point_on_cell, feature_of, feature_pseudonormal
+
+
+class SphereContacts(NamedTuple):
+    """Result of ``sphere_contacts`` (K contacts)."""
+
+    sphere: np.ndarray         # (K,) int64 sphere index
+    cell: np.ndarray           # (K,) int64 a cell holding the contact feature (the lowest index)
+    feature: np.ndarray        # (K,) int64 global feature id (WallMesh doc): face c, C + edge, C + E + vertex
+    kind: np.ndarray           # (K,) int8 0 face, 1 edge, 2 vertex
+    point: np.ndarray          # (K, dim) m, contact point on the wall
+    normal: np.ndarray         # (K, dim) unit, from the wall towards the sphere centre
+    overlap: np.ndarray        # (K,) m, radius minus the (signed) centre-wall distance, > 0
+    wall_velocity: np.ndarray  # (K, dim) m/s, wall velocity at the contact point
+
+
+class WallCandidates(NamedTuple):
+    """Result of ``wall_candidates``: the cells near each sphere, a CSR list over the spheres that have any."""
+
+    sphere: np.ndarray         # (S,) int64 spheres with at least one candidate cell, increasing
+    start: np.ndarray          # (S + 1,) int64 their rows in ``cell``
+    cell: np.ndarray           # (M,) int64 candidate cells of each sphere, increasing
+    owner: np.ndarray          # (M,) int64 the sphere of each entry of ``cell``
+    n_cells: int               # cells of the mesh they were made for
+
+    @property
+    def per_sphere(self) -> float:
+        return len(self.cell) / max(len(self.sphere), 1)
+
+
+@njit(cache=True)
+def _outside_bounding_sphere(px, py, pz, r, c, cell_center, cell_radius):
+    reach = r + cell_radius[c]
+    return ((px - cell_center[c, 0]) ** 2 + (py - cell_center[c, 1]) ** 2
+            + (pz - cell_center[c, 2]) ** 2) >= reach * reach
+
+
+@njit(cache=True)
+def _cells_within(px, py, pz, r, first, last, list_cells, vertices, cells, dim, cell_center, cell_radius,
+                  fill, out, s0):
+    """How many of the cells list_cells[first:last] lie closer than r to p; with ``fill`` they are
+    written to out[s0:] in list order (an upper bound of a sphere's contacts, or its candidates)."""
+    n = 0
+    r2 = r * r
+    for k in range(first, last):
+        c = list_cells[k]
+        if _outside_bounding_sphere(px, py, pz, r, c, cell_center, cell_radius):
+            continue
+        qx, qy, qz, u, v, w, code = closest_point_on_cell(px, py, pz, c, vertices, cells, dim)
+        dx, dy, dz = px - qx, py - qy, pz - qz
+        if dx * dx + dy * dy + dz * dz < r2:
+            if fill:
+                out[s0 + n] = c
+            n += 1
+    return n
+
+
+# Columns of the scratch rows of ``sphere_contacts_kernel``, one row a raw contact: f (float), e (int).
+_QX, _QY, _QZ, _NX, _NY, _NZ, _OV, _SD2 = range(8)
+_FID, _CEL, _KIND, _ORD = range(4)
+
+
+@njit(cache=True)
+def _is_shadowed(j, a, m, keep, f, tol):
+    """True if the point q of raw contact j lies on or behind the tangent plane of a kept contact."""
+    for k in range(a, a + m):
+        if keep[k] and k != j:
+            if ((f[j, _QX] - f[k, _QX]) * f[k, _NX] + (f[j, _QY] - f[k, _QY]) * f[k, _NY]
+                    + (f[j, _QZ] - f[k, _QZ]) * f[k, _NZ]) <= tol:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _keep_one_per_feature(a, m, nearest2, tol, f, e, keep):
+    """keep[a:a + m]: which of one sphere's raw contacts (scratch rows a .. a + m - 1) are real.
+
+    The rules are those of ``sphere_contacts_kernel``; the cell of a kept shared feature
+    becomes the lowest cell index that found it.
+    """
+    # A centre behind the wall (negative pseudonormal sign) is trusted only from the
+    # nearest feature, the one for which the sign is exact (Baerentzen & Aanaes 2005);
+    # a farther cell's feature may see a wrong sign and would give a huge false overlap.
+    bound = nearest2 * (1.0 + 1e-9) + 1e-300
+    # Deepest first: a stable insertion sort of the few rows by decreasing overlap (the order
+    # a mergesort of -overlap gives), without a per-sphere allocation.
+    for jj in range(m):
+        j = a + jj
+        keep[j] = False
+        q = jj - 1
+        while q >= 0 and f[e[a + q, _ORD], _OV] < f[j, _OV]:
+            e[a + q + 1, _ORD] = e[a + q, _ORD]
+            q -= 1
+        e[a + q + 1, _ORD] = j
+    # Faces, deepest first; a coinciding face (parallel, q on its plane) is a duplicate.
+    for jj in range(m):
+        j = e[a + jj, _ORD]
+        if e[j, _KIND] != 0 or (f[j, _SD2] < 0.0 and -f[j, _SD2] > bound):
+            continue
+        dup = False
+        for k in range(a, a + m):
+            if keep[k] and e[k, _KIND] == 0:
+                if (f[j, _NX] * f[k, _NX] + f[j, _NY] * f[k, _NY] + f[j, _NZ] * f[k, _NZ] > 1.0 - 1e-9 and
+                        abs((f[j, _QX] - f[k, _QX]) * f[k, _NX] + (f[j, _QY] - f[k, _QY]) * f[k, _NY]
+                            + (f[j, _QZ] - f[k, _QZ]) * f[k, _NZ]) <= tol):
+                    dup = True
+                    break
+        keep[j] = not dup
+    # Edges and vertices, deepest first (edges before vertices at equal depth).
+    for pass_kind in range(1, 3):
+        for jj in range(m):
+            j = e[a + jj, _ORD]
+            if e[j, _KIND] != pass_kind or (f[j, _SD2] < 0.0 and -f[j, _SD2] > bound):
+                continue
+            seen = False
+            for k in range(a, a + m):
+                if keep[k] and e[k, _FID] == e[j, _FID]:
+                    seen = True
+                    # the lowest cell index names a shared feature, whichever cell found it first
+                    if e[j, _CEL] < e[k, _CEL]:
+                        e[k, _CEL] = e[j, _CEL]
+                    break
+            if seen:
+                continue
+            if not _is_shadowed(j, a, m, keep, f, tol):
+                keep[j] = True
+
+
+@njit(cache=True, parallel=True)
+def sphere_contacts_kernel(spheres, centers, radii, rows, list_start, list_cells, offsets, vertices, cells,
+                           cell_edges, cell_normal, edge_normal, vertex_normal, vertex_velocity, cell_center,
+                           cell_radius, n_cells, n_edges, coplanar_tol, f, e, keep,
+                           o_valid, o_cell, o_feat, o_kind, o_point, o_normal, o_overlap, o_vel):
+    """Sphere-wall contacts, one per touched feature (thesis steps 1-4; see ``sphere_contacts``).
+
+    Query s: sphere i = spheres[s] (centre p, radius r) against the cells
+    list_cells[list_start[row]:list_start[row + 1]], row = rows[s] (its bin, or
+    its own candidate row; < 0: none), in that order.  Per cell, Ericson's
+    closest point q gives the plane-distance / inside-triangle / edge / vertex
+    cases at once.  With |p - q| < r, s = sign((p - q).n_f) by the feature's
+    pseudonormal n_f: normal s (p - q)/|p - q| (n_c for a face: the plane
+    normal), overlap r - s |p - q| (r - plane distance for a face).  A centre
+    behind the wall (s < 0) counts only from the nearest feature, where the
+    sign is exact.  Then (why: a sphere on a floor of small triangles touches
+    the neighbouring triangles' edges and vertices too, shadows of the one real
+    contact):
+    - face contacts that coincide (same plane, same point: the foot on a shared
+      edge seen as interior by both cells) are kept once;
+    - edge/vertex contacts are kept once per feature id, deepest first, and
+      dropped when q lies on or behind (tolerance ``coplanar_tol`` r) the
+      tangent plane of a kept face contact or of a deeper kept edge/vertex
+      contact: the plane of that contact already gives it.
+    Query s owns the slots offsets[s] .. offsets[s + 1] - 1 (as many as its cells
+    closer than r, or more) of the o_* arrays and of the scratch f (K, 8), e
+    (K, 4), keep (K,); its contacts fill the first of them, o_valid marks them.
+    """
+    dim = centers.shape[1]
+    for s in prange(spheres.shape[0]):
+        a = offsets[s]
+        cap = offsets[s + 1] - a
+        row = rows[s]
+        if cap == 0 or row < 0:
+            continue
+        i = spheres[s]
+        px = centers[i, 0]
+        py = centers[i, 1]
+        pz = centers[i, 2] if dim == 3 else 0.0
+        r = radii[i]
+        r2 = r * r
+        m = 0
+        nearest2 = np.inf
+        for k in range(list_start[row], list_start[row + 1]):
+            c = list_cells[k]
+            if m == cap or _outside_bounding_sphere(px, py, pz, r, c, cell_center, cell_radius):
+                continue
+            qx, qy, qz, u, v, w, code = closest_point_on_cell(px, py, pz, c, vertices, cells, dim)
+            dx, dy, dz = px - qx, py - qy, pz - qz
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 >= r2:
+                continue
+            nearest2 = min(nearest2, d2)
+            kd, idx = feature_of(c, code, dim, cells, cell_edges)
+            nx, ny, nz = feature_pseudonormal(kd, idx, cell_normal, edge_normal, vertex_normal)
+            dist = math.sqrt(d2)
+            sign = 1.0 if dx * nx + dy * ny + dz * nz >= 0.0 else -1.0
+            if dist > 0.0:
+                nx, ny, nz = sign * dx / dist, sign * dy / dist, sign * dz / dist
+            j = a + m
+            e[j, _FID] = idx if kd == 0 else (n_cells + idx if kd == 1 else n_cells + n_edges + idx)
+            e[j, _CEL] = c
+            e[j, _KIND] = kd
+            f[j, _QX] = qx
+            f[j, _QY] = qy
+            f[j, _QZ] = qz
+            f[j, _NX] = nx
+            f[j, _NY] = ny
+            f[j, _NZ] = nz
+            f[j, _OV] = r - sign * dist
+            f[j, _SD2] = sign * d2
+            m += 1
+        _keep_one_per_feature(a, m, nearest2, coplanar_tol * r, f, e, keep)
+        t = a
+        for j in range(a, a + m):
+            if not keep[j]:
+                continue
+            c = e[j, _CEL]
+            o_valid[t] = True
+            o_cell[t] = c
+            o_feat[t] = e[j, _FID]
+            o_kind[t] = e[j, _KIND]
+            o_point[t, 0] = f[j, _QX]
+            o_point[t, 1] = f[j, _QY]
+            o_normal[t, 0] = f[j, _NX]
+            o_normal[t, 1] = f[j, _NY]
+            if dim == 3:
+                o_point[t, 2] = f[j, _QZ]
+                o_normal[t, 2] = f[j, _NZ]
+            o_overlap[t] = f[j, _OV]
+            # a shared feature's point is the same from every cell; recompute its
+            # barycentrics in the reporting cell for the velocity
+            qx, qy, qz, u, v, w, code = closest_point_on_cell(f[j, _QX], f[j, _QY], f[j, _QZ], c, vertices,
+                                                              cells, dim)
+            for d in range(dim):
+                vel = u * vertex_velocity[cells[c, 0], d] + v * vertex_velocity[cells[c, 1], d]
+                if dim == 3:
+                    vel += w * vertex_velocity[cells[c, 2], d]
+                o_vel[t, d] = vel
+            t += 1
+
+
+@njit(cache=True, parallel=True)
+def _cells_near(centers, radii, lo, h, nb, bin_start, bin_cells, vertices, cells, cell_center, cell_radius,
+                fill, rows, offsets, out):
+    """Per sphere i: its bin rows[i] (-1 outside the grid) and the cells of that bin closer than
+    radii[i], counted into offsets[i + 1] or (``fill``) written to out[offsets[i]:offsets[i + 1]]."""
+    dim = centers.shape[1]
+    for i in prange(centers.shape[0]):
+        pz = centers[i, 2] if dim == 3 else 0.0
+        b = bin_of(centers[i, 0], centers[i, 1], pz, lo, h, nb)
+        rows[i] = b
+        n = 0
+        if b >= 0:
+            n = _cells_within(centers[i, 0], centers[i, 1], pz, radii[i], bin_start[b], bin_start[b + 1],
+                              bin_cells, vertices, cells, dim, cell_center, cell_radius, fill, out, offsets[i])
+        if not fill:
+            offsets[i + 1] = n
+
+
+def _cells_near_all(c, r, mesh, bins, fill):
+    """(rows (N,), offsets (N + 1,), cells) of ``_cells_near`` over all spheres; cells only with ``fill``."""
+    n = c.shape[0]
+    rows = np.empty(n, dtype=np.int64)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    out = np.empty(0, dtype=np.int64)
+    args = (c, r, bins.lo, bins.bin_size, bins.n_bins, bins.bin_start, bins.bin_cells, mesh.vertices,
+            mesh.cells, bins.cell_center, bins.cell_radius)
+    _cells_near(*args, False, rows, offsets, out)
+    np.cumsum(offsets, out=offsets)
+    if fill:
+        out = np.empty(offsets[-1], dtype=np.int64)
+        _cells_near(*args, True, rows, offsets, out)
+    return rows, offsets, out
+
+
+def _checked(centers, radii, mesh, what):
+    c = np.ascontiguousarray(centers, dtype=np.float64)
+    r = np.ascontiguousarray(radii, dtype=np.float64)
+    if c.ndim != 2 or c.shape[1] != mesh.dim or r.shape != (c.shape[0],):
+        raise ValueError(f"{what}: centers must be (N, {mesh.dim}) and radii (N,); got {c.shape}, {r.shape}")
+    return c, r
+
+
+def _contacts(spheres, c, r, rows, list_start, list_cells, offsets, owner, mesh, bins, coplanar_tol):
+    """``sphere_contacts_kernel`` over the queries, its slots compacted (``owner``: the sphere of each slot)."""
+    m = int(offsets[-1])
+    dim = mesh.dim
+    valid = np.zeros(m, dtype=np.bool_)
+    cell = np.empty(m, dtype=np.int64)
+    feat = np.empty(m, dtype=np.int64)
+    kind = np.empty(m, dtype=np.int64)
+    point = np.empty((m, dim))
+    normal = np.empty((m, dim))
+    overlap = np.empty(m)
+    vel = np.empty((m, dim))
+    sphere_contacts_kernel(spheres, c, r, rows, list_start, list_cells, offsets, mesh.vertices, mesh.cells,
+                           mesh.cell_edges, mesh.cell_normal, mesh.edge_normal, mesh.vertex_normal,
+                           mesh.vertex_velocity, bins.cell_center, bins.cell_radius, mesh.n_cells, mesh.n_edges,
+                           float(coplanar_tol), np.empty((m, 8)), np.empty((m, 4), dtype=np.int64),
+                           np.empty(m, dtype=np.bool_), valid, cell, feat, kind, point, normal, overlap, vel)
+    return SphereContacts(owner[valid], cell[valid], feat[valid], kind[valid].astype(np.int8),
+                          point[valid], normal[valid], overlap[valid], vel[valid])
+
+
+def sphere_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins: WallBins,
+                    coplanar_tol: float = 1e-6) -> SphereContacts:
+    """Contacts of spheres (centres (N, dim) m, radii (N,) m) with the wall, one per feature.
+
+    Thesis steps per triangle: distance to the plane, inside-triangle test, then
+    edge, then vertex contact; see ``sphere_contacts_kernel`` for the rules that
+    keep a sphere rolling across many small coplanar triangles at ONE contact
+    with the same normal and overlap as on one large triangle.  The bins must
+    have been built with a cutoff >= the largest radius.  Contacts are ordered
+    by sphere.  ``coplanar_tol`` is relative to the radius.
+    """
+    c, r = _checked(centers, radii, mesh, "sphere_contacts")
+    check_bins(bins, mesh, float(r.max(initial=0.0)), "sphere_contacts")
+    n = c.shape[0]
+    rows, offsets, _ = _cells_near_all(c, r, mesh, bins, False)
+    spheres = np.arange(n, dtype=np.int64)
+    owner = np.repeat(spheres, np.diff(offsets))
+    return _contacts(spheres, c, r, rows, bins.bin_start, bins.bin_cells, offsets, owner, mesh, bins,
+                     coplanar_tol)
+
+
+def wall_candidates(centers: np.ndarray, reach: np.ndarray, mesh: WallMesh, bins: WallBins) -> WallCandidates:
+    """The cells closer than reach_i (m; a radius plus a skin) to each sphere centre (N, dim) m.
+
+    Each sphere's cells in increasing order, the order ``sphere_contacts`` scans
+    them; the bins must have been built with a cutoff >= the largest reach.
+    Cost: one bin scan per sphere (like ``sphere_contacts``).
+    """
+    c, r = _checked(centers, reach, mesh, "wall_candidates")
+    check_bins(bins, mesh, float(r.max(initial=0.0)), "wall_candidates")
+    _, offsets, cells = _cells_near_all(c, r, mesh, bins, True)
+    counts = np.diff(offsets)
+    sphere = np.flatnonzero(counts).astype(np.int64)
+    start = np.zeros(len(sphere) + 1, dtype=np.int64)
+    np.cumsum(counts[sphere], out=start[1:])
+    return WallCandidates(sphere, start, cells, np.repeat(sphere, counts[sphere]), mesh.n_cells)
+
+
+def candidate_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins: WallBins,
+                       candidates: WallCandidates, coplanar_tol: float = 1e-6) -> SphereContacts:
+    """``sphere_contacts`` over each sphere's candidate cells only (``wall_candidates``).
+
+    The same contacts, to the bit, as the full search as long as every cell
+    closer than r_i to sphere i is among its candidates: the caller's part
+    (candidates made with reach r_i + skin stay complete while each sphere's
+    displacement plus the largest wall-vertex displacement since they were made
+    is at most the skin; the distance to a triangle changes by at most the
+    largest displacement of its vertices).  ``bins`` (valid for the mesh as it
+    is now) give only the cells' bounding spheres that skip far cells early.
+    """
+    c, r = _checked(centers, radii, mesh, "candidate_contacts")
+    if candidates.n_cells != mesh.n_cells or bins.n_cells != mesh.n_cells:
+        raise ValueError(f"candidate_contacts: candidates for {candidates.n_cells} cells, bins for "
+                         f"{bins.n_cells}, mesh has {mesh.n_cells}")
+    rows = np.arange(len(candidates.sphere), dtype=np.int64)
+    return _contacts(candidates.sphere, c, r, rows, candidates.start, candidates.cell, candidates.start,
+                     candidates.owner, mesh, bins, coplanar_tol)
