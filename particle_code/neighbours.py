@@ -337,8 +337,9 @@ class CellList:
 
 @njit(cache=True, inline="always", fastmath=True)
 def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
-          exclude_self, pairs, m):
-    """Count (fill = False) or write into pairs[m:] the sources within sqrt(r2max) of destination i."""
+          exclude_self, pairs, m, limit):
+    """Count (fill = False) or write into pairs[m:limit] the sources within sqrt(r2max) of destination i;
+    returns m + their number (also those beyond ``limit``, which are counted, not written)."""
     c = cell_of_d[i]
     three = xd.shape[1] == 3
     xi = xd[i, 0]
@@ -359,7 +360,7 @@ def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_coun
                 dz = pz - xs[j, 2]
                 d2 += dz * dz
             if d2 < r2max and not (exclude_self and j == i):
-                if fill:
+                if fill and m < limit:
                     pairs[m] = j
                 m += 1
     return m
@@ -372,7 +373,7 @@ def _count_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count,
     dummy = np.zeros(1, dtype=np.int32)
     for i in prange(n):
         counts[i] = _scan(i, False, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift,
-                          r2max, exclude_self, dummy, 0)
+                          r2max, exclude_self, dummy, 0, 0)
     return counts
 
 
@@ -381,29 +382,85 @@ def _fill_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, 
                 exclude_self, start, pairs):
     for i in prange(xd.shape[0]):
         _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
-              exclude_self, pairs, start[i])
+              exclude_self, pairs, start[i], start[i + 1])
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def _scan_chunks(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max, exclude_self,
+                 chunk_first, chunk_room, buffer, counts):
+    """One search of every destination, chunk c (destinations chunk_first[c]:chunk_first[c+1]) writing its
+    pairs one after another into buffer[chunk_room[c]:chunk_room[c+1]]; counts[i] = i's neighbours.
+    Returns whether every chunk fitted in its room."""
+    n_chunks = chunk_first.shape[0] - 1
+    fitted = np.ones(n_chunks, dtype=np.bool_)
+    for c in prange(n_chunks):
+        m = chunk_room[c]
+        for i in range(chunk_first[c], chunk_first[c + 1]):
+            k = _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+                      exclude_self, buffer, m, chunk_room[c + 1])
+            counts[i] = k - m
+            m = k
+        fitted[c] = m <= chunk_room[c + 1]
+    return fitted.all()
+
+
+@njit(cache=True, parallel=True)
+def _compact_chunks(chunk_first, chunk_room, buffer, start, pairs):
+    for c in prange(chunk_first.shape[0] - 1):
+        a, b = start[chunk_first[c]], start[chunk_first[c + 1]]
+        pairs[a:b] = buffer[chunk_room[c]:chunk_room[c] + b - a]
 
 
 class PairList:
     """Neighbours within ``cutoff`` of each destination point among the source points (CSR).
 
     The neighbours of destination i are ``pairs[start[i]:start[i+1]]`` (indices
-    into the source set).  Built in two race-free parallel passes (count, fill);
-    cost linear in the number of points at fixed density.  Pair kernels then
-    visit only true neighbours (about 15 % of the 27-cell candidates in 3D),
-    however many effects loop over them in a step.
+    into the source set).  Built race-free in parallel: given ``previous_start`` (the
+    offsets of the last list of the same points, whose pairs the caller has let go:
+    they would double the peak memory), in one search into per-chunk room sized from
+    it and a copy (111 against 169 ms for 5.2e6 pairs, 2 threads), else, or when a
+    chunk overflows, in two passes (count, fill).  Cost linear in the number of points
+    at fixed density.  Pair kernels then visit only true neighbours (about 15 % of the
+    27-cell candidates in 3D), however many effects loop over them in a step.
     """
 
+    # Room of a chunk of the one-search build: ROOM x its pairs in the last list, plus SPARE x the
+    # mean (points move between chunks as they are re-sorted); destinations per chunk (each chunk
+    # is searched by one thread into its own stretch).
+    ROOM = 1.2
+    SPARE = 0.2
+    CHUNK = 2048
+
     def __init__(self, dest: np.ndarray, dest_cells: CellList, source: np.ndarray, source_cells: CellList,
-                 cutoff: float, same_set: bool):
+                 cutoff: float, same_set: bool, previous_start: np.ndarray | None = None):
         g = dest_cells.grid
         args = (dest, dest_cells.cell_of, source, source_cells.order, source_cells.cell_start,
                 g.nbr_cells, g.nbr_count, g.nbr_shift, cutoff * cutoff, same_set)
+        n = dest.shape[0]
+        index = np.int32 if source.shape[0] < 2**31 else np.int64
+        self.start = np.zeros(n + 1, dtype=np.int64)
+        if previous_start is not None and previous_start.shape[0] == n + 1 and n > 0:
+            # one search into per-chunk room sized from the last list, then one copy; the
+            # count-then-fill build below searches twice (the search is ~90 % of a build)
+            first = np.append(np.arange(0, n, self.CHUNK, dtype=np.int64), n)
+            last = np.diff(previous_start[first])
+            spare = self.SPARE * previous_start[-1] / n * np.diff(first)
+            room = np.zeros(first.shape[0], dtype=np.int64)
+            np.cumsum(np.ceil(self.ROOM * last + spare).astype(np.int64) + 64, out=room[1:])
+            buffer = np.empty(int(room[-1]), dtype=index)
+            counts = np.empty(n, dtype=np.int64)
+            if _scan_chunks(*args, first, room, buffer, counts):
+                np.cumsum(counts, out=self.start[1:])
+                self.pairs = np.empty(int(self.start[-1]), dtype=index)
+                _compact_chunks(first, room, buffer, self.start, self.pairs)
+                self.searches = 1
+                return
+            del buffer          # a chunk overflowed (the flow compressed): count, then fill
         counts = _count_pairs(*args)
-        self.start = np.zeros(dest.shape[0] + 1, dtype=np.int64)
         np.cumsum(counts, out=self.start[1:])
-        self.pairs = np.empty(int(self.start[-1]), dtype=np.int32 if source.shape[0] < 2**31 else np.int64)
+        self.pairs = np.empty(int(self.start[-1]), dtype=index)
         _fill_pairs(*args, self.start, self.pairs)
+        self.searches = 2       # searches of the grid this build took (a diagnostic)
 
     @property
     def count(self) -> int:

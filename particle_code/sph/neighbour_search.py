@@ -123,7 +123,8 @@ class FluidNeighbours(Effect):
             cells = CellList(fluid["position"], ctx.grid)
         x = fluid["position"]
         ctx.fluid_cells = cells
-        ctx.ff = PairList(x, cells, x, cells, ctx.cutoff, True)
+        last_ff, ctx.ff = (None if ctx.ff is None else ctx.ff.start), None
+        ctx.ff = PairList(x, cells, x, cells, ctx.cutoff, True, last_ff)
         if bnd is not None:
             xb = bnd.pset["position"]
             key = (tuple(ctx.grid.origin), tuple(ctx.grid.cell_size), tuple(ctx.grid.counts))
@@ -133,7 +134,8 @@ class FluidNeighbours(Effect):
                 xb = bnd.pset["position"]
                 self.wall_cells = CellList(xb, ctx.grid)
                 self.wall_key = key
-            ctx.fb = PairList(x, cells, xb, self.wall_cells, ctx.cutoff, False)
+            last_fb, ctx.fb, ctx.bf = (None if ctx.fb is None else ctx.fb.start), None, None
+            ctx.fb = PairList(x, cells, xb, self.wall_cells, ctx.cutoff, False, last_fb)
             ctx.bf = TransposedPairList(ctx.fb, xb.shape[0], x.shape[0])
             self.xb_build = xb.copy()
         self.x_build = x.copy()

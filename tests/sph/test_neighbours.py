@@ -36,6 +36,28 @@ def test_pairs_match_brute_force(dim, periodic):
             assert set(pl.pairs[pl.start[i]:pl.start[i + 1]].tolist()) == ref[i]
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_search_build_equals_count_and_fill(dim):
+    """Built in one search from the last list's offsets, the list is the count-then-fill list, entry for
+    entry; when the points have crowded into a chunk beyond its room, it falls back to count and fill."""
+    rng = np.random.default_rng(7)
+    x = rng.random((5000, dim))
+    cut = 0.05 if dim == 3 else 0.02
+    grid = make_grid([x], cut)
+    cells = CellList(x, grid)
+    two = PairList(x, cells, x, cells, cut, True)
+    one = PairList(x, cells, x, cells, cut, True, previous_start=two.start)
+    assert (two.searches, one.searches) == (2, 1)
+    assert np.array_equal(one.start, two.start) and np.array_equal(one.pairs, two.pairs)
+    crowded = x.copy()
+    crowded[:2048] = 0.5 + 0.05 * (x[:2048] - 0.5)     # the first chunk's points squeezed together
+    cc = CellList(crowded, make_grid([crowded], cut))
+    fallback = PairList(crowded, cc, crowded, cc, cut, True, previous_start=two.start)
+    ref = PairList(crowded, cc, crowded, cc, cut, True)
+    assert fallback.searches == 2
+    assert np.array_equal(fallback.start, ref.start) and np.array_equal(fallback.pairs, ref.pairs)
+
+
 def test_verlet_skin_changes_nothing():
     """Pair lists with a Verlet skin (rebuilt when particles moved skin/2) give the same flow as
     lists rebuilt every step: pairs in the skin have exactly zero weight."""
