@@ -75,7 +75,9 @@ def run_ours(overrides: list[str], steps: int | None) -> dict:
     # a small scene first loads every kernel, so that the growth below is the scene's own memory
     small = Simulation.from_file(CASE, ["fluid.spacing=0.1", "output.progress=none"])
     small.advance()
-    del small
+    ctx = small.state.sph
+    small.step.by_phase["neighbours"][0].build(ctx, small.state.fluid, ctx.boundary)   # a rebuild's kernels too
+    del small, ctx
     before = _resident_bytes()
     sim = Simulation.from_file(CASE, overrides + ["output.progress=none"])
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
@@ -97,6 +99,7 @@ def run_ours(overrides: list[str], steps: int | None) -> dict:
         sim.advance(dt)
         listed += ctx.ff.count + ctx.fb.count
     wall = time.perf_counter() - t0
+    peak = _peak_bytes()                # before the diagnostics below, which allocate per pair
     done = state.steps - steps0
     within = _pairs_within_support(state.fluid["position"], ctx)
     n, nb = state.fluid.count, state.boundary.count
@@ -113,7 +116,7 @@ def run_ours(overrides: list[str], steps: int | None) -> dict:
             "evaluations": done, "wall_s": wall, "sim_s": state.t - t_start, "pairs_per_eval": within,
             "listed_pairs_s": listed / wall, "builds": builds, "build_s": build_s,
             "fields_B": fields / (n + nb), "lists_B": lists / (n + nb),
-            "rss_growth_B": (_peak_bytes() - before) / (n + nb),
+            "rss_growth_B": (peak - before) / (n + nb),
             "threads": numba.get_num_threads()}
 
 

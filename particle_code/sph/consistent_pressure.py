@@ -54,10 +54,12 @@ from scene.schema import Bool, Float
 
 from . import wall_tables as wt
 from . import wall_weight as ww
-from .kernels import shape_fac, shape_w
+from .kernels import shape_w
 from .neighbour_search import context
-from .pairs import kernel_args, separation
+from .pair_engine import PairTerm, sum_pairs
+from .pairs import kernel_args
 from .shifting import add_wall_sheets
+from .sums import difference_gradient, volume_gradient, volume_moment, volume_weight
 
 
 @njit(cache=True, inline="always")
@@ -79,36 +81,22 @@ def flat_distance(zv, q0, dq, z):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def consistent_acceleration(code, wscale, fscale, inv_h, x, p, rho, mass, start, pairs, per, wall_z, wall_grad,
-                            wall_moment, body, full, surface_weight, q0, dq, ztab, gtab, mnn, mtt, acc):
-    """acc[a] -= M_a^-1 G_a / rho_a (m/s^2), the sums of the module text.
+def consistent_acceleration(inv_h, p, rho, conc, grad_c, grad_p, moment, wall_z, wall_grad, wall_moment, body, full,
+                            surface_weight, q0, dq, ztab, gtab, mnn, mtt, acc):
+    """acc[a] -= M_a^-1 G_a / rho_a (m/s^2), the sums of the module text, from the fluid's own sums
+    (``sums``: conc C with the particle's own W(0), grad_c, grad_p = sum V (p_b - p_a) grad W,
+    moment M) and the walls'.
 
     wall_z (n,): wall weight Z_a; wall_grad (n, 3): its gradient -sum_k G_k n_k (1/m); wall_moment
     (n, 3, 3): the wall mirror's M_w; body (3,): b (m/s^2); full: C of a full support.
     """
     n, dim = acc.shape
     h = 1.0 / inv_h
-    own = wscale * shape_w(code, 0.0)
     for i in prange(n):
-        m = np.zeros((3, 3))
-        g = np.zeros(3)
-        gc = np.zeros(3)
-        c = own * mass[i] / rho[i]
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, x, j, per)
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            vol = mass[j] / rho[j]
-            c += vol * wscale * shape_w(code, r * inv_h)
-            f = vol * fscale * shape_fac(code, r * inv_h)
-            d = (f * dx, f * dy, f * dz)              # V_b grad_a W_ab
-            s = (-dx, -dy, -dz)                       # x_b - x_a
-            dp = p[j] - p[i]
-            for a in range(3):
-                gc[a] += d[a]
-                g[a] += dp * d[a]
-                for e in range(3):
-                    m[a, e] += d[a] * s[e]
+        m = moment[i].copy()
+        g = grad_p[i].copy()
+        gc = grad_c[i].copy()
+        c = conc[i]
         c += wall_z[i]
         for a in range(3):
             gc[a] += wall_grad[i, a]
@@ -188,9 +176,16 @@ class ConsistentPressureGradient(Effect):
         else:
             tables = wt.wall_tables(fl.kernel.name, fl.dim)
         full = wt.lattice_sum(fl.kernel.name, fl.dim, round(fl.h / fl.dp, 12))
-        consistent_acceleration(code, ws, fs, ih, f["position"], f["pressure"], f["density"], f["mass"],
-                                ctx.ff.start, ctx.ff.pairs, ctx.period, wall_z, wall_grad, wall_moment, body,
-                                full, self.params["surface_weight"] * full, tables.q0, tables.dq, tables.z,
-                                tables.g, tables.mnn, tables.mtt, f["acceleration"])
+        x, p, rho = f["position"], f["pressure"], f["density"]
+        vol = f["mass"] / rho
+        sums = {"conc": vol * (ws * shape_w(code, 0.0)), "grad_c": np.zeros((n, 3)), "grad_p": np.zeros((n, 3)),
+                "moment": np.zeros((n, 3, 3))}
+        sum_pairs(ctx, x, x, ctx.ff, [PairTerm(volume_weight, "conc", (vol,)),
+                                      PairTerm(volume_gradient, "grad_c", (vol,)),
+                                      PairTerm(difference_gradient, "grad_p", (vol, p, p)),
+                                      PairTerm(volume_moment, "moment", (vol,))], sums)
+        consistent_acceleration(ih, p, rho, sums["conc"], sums["grad_c"], sums["grad_p"], sums["moment"], wall_z,
+                                wall_grad, wall_moment, body, full, self.params["surface_weight"] * full, tables.q0,
+                                tables.dq, tables.z, tables.g, tables.mnn, tables.mtt, f["acceleration"])
         if walls:  # the walls bear the mirror's pressure (the fluid's acceleration from it is not used)
             ww.mirror_pressure(state, body[:fl.dim], self.params["curved_tangent"], np.zeros((n, fl.dim)))

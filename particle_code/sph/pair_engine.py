@@ -5,7 +5,8 @@ declares its **pair law**, a small inlined numba function of the pair's
 precomputed quantities::
 
     law(i, j, dx, dy, dz, r2, r, W, F, args) -> c            (one component)
-                                             -> (cx, cy, cz)  (a vector; cz = 0 in 2D)
+                                             -> (cx, cy, cz)  (a vector; a 2D pass drops cz)
+                                             -> 9 values      (a tensor t_ab, row-major; 2D keeps a, b < 2)
 
 with x_ij = (dx, dy, dz) = x_i - x_j (m, minimum image), r2 = |x_ij|^2, r = |x_ij|,
 W = W(r, h) (1/m^dim) and F = (1/r) dW/dr (1/m^(dim+2), so grad_i W_ij = x_ij F),
@@ -55,9 +56,9 @@ from .neighbour_search import context
 from .pairs import kernel_args
 
 # Bump when the template below changes (part of the generated file's hash).
-TEMPLATE_VERSION = 1
+TEMPLATE_VERSION = 2
 
-VECTOR, SCALAR = 3, 1
+SCALAR, VECTOR, TENSOR = 1, 3, 9
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class Law:
     function: object
     module: str
     name: str
-    components: int          # SCALAR or VECTOR
+    components: int          # SCALAR, VECTOR or TENSOR
     uses_w: bool             # reads W (the kernel value)
     uses_f: bool             # reads F ((1/r) dW/dr)
 
@@ -76,12 +77,12 @@ LAWS: dict[int, Law] = {}
 
 
 def pair_law(components: int, uses: str = "F"):
-    """Decorator: compile ``fn`` as an inlined pair law returning ``components`` values (1 or 3).
+    """Decorator: compile ``fn`` as an inlined pair law returning ``components`` values (1, 3 or 9).
 
     ``uses`` names the kernel quantities the law reads ("W", "F" or "WF"); a pass
     evaluates only those its laws read."""
-    if components not in (SCALAR, VECTOR):
-        raise ValueError(f"a pair law returns 1 or 3 components, not {components}")
+    if components not in (SCALAR, VECTOR, TENSOR):
+        raise ValueError(f"a pair law returns 1, 3 or 9 components, not {components}")
 
     def wrap(fn):
         compiled = njit(cache=True, inline="always", fastmath=True)(fn)
@@ -200,7 +201,7 @@ def pass_source(laws: tuple, n_outputs: int, dim: int = 3, periodic: tuple = (Fa
               "    for i in prange(x.shape[0]):"]
     lines += [f"        x{a}i = x[i, {k}]" for k, a in enumerate(axes)]
     for m, c in enumerate(comps):
-        lines += [f"        s{m}{a} = 0.0" for a in axes] if c == VECTOR else [f"        s{m} = 0.0"]
+        lines += [f"        {reg} = 0.0" for reg, _ in _registers(m, c, axes)]
     lines += ["        for k in range(start[i], start[i + 1]):",
               "            j = pairs[k]"]
     for k, a in enumerate("xyz"):
@@ -217,17 +218,24 @@ def pass_source(laws: tuple, n_outputs: int, dim: int = 3, periodic: tuple = (Fa
               f"            F = {'fscale * shape_fac(code, q)' if uses_f else '0.0'}"]
     call = "(i, j, dx, dy, dz, r2, r, W, F, a{n})"
     for n, (law, out) in enumerate(laws):
-        if law.components == VECTOR:
-            lines += [f"            cx, cy, cz = law{n}" + call.format(n=n)]
-            lines += [f"            s{out}{a} += c{a}" for a in axes]
-        else:
+        if law.components == SCALAR:
             lines += [f"            s{out} += law{n}" + call.format(n=n)]
+            continue
+        names = ["c" + a for a in "xyz"] if law.components == VECTOR else ["c" + a + b for a in "xyz" for b in "xyz"]
+        lines += [f"            {', '.join(names)} = law{n}" + call.format(n=n)]
+        lines += [f"            {reg} += c{reg[len(f's{out}'):]}" for reg, _ in _registers(out, law.components, axes)]
     for m, c in enumerate(comps):
-        if c == VECTOR:
-            lines += [f"        o{m}[i, {k}] += s{m}{a}" for k, a in enumerate(axes)]
-        else:
-            lines += [f"        o{m}[i] += s{m}"]
+        lines += [f"        o{m}[i{index}] += {reg}" for reg, index in _registers(m, c, axes)]
     return "\n".join(lines) + "\n"
+
+
+def _registers(m: int, components: int, axes: str) -> list[tuple[str, str]]:
+    """(register name, array index suffix) of output ``m``'s components kept in ``axes``."""
+    if components == SCALAR:
+        return [(f"s{m}", "")]
+    if components == VECTOR:
+        return [(f"s{m}{a}", f", {k}") for k, a in enumerate(axes)]
+    return [(f"s{m}{a}{b}", f", {k}, {l}") for k, a in enumerate(axes) for l, b in enumerate(axes)]
 
 
 # Modules whose functions the laws and passes inline besides the laws' own.

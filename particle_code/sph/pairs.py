@@ -1,26 +1,8 @@
-"""Small inlined helpers of the SPH pair kernels (no effects here)."""
+"""Small helpers of the SPH pair laws and passes (no effects here)."""
 from __future__ import annotations
 
 import numba
-import numpy as np
 from numba import njit
-
-
-@njit(cache=True, inline="always", fastmath=True)
-def separation(x, i, xs, j, per):
-    """x_i - x_j (m) as three scalars (dz = 0 in 2D), minimum image on axes with per[k] > 0."""
-    dx = x[i, 0] - xs[j, 0]
-    dy = x[i, 1] - xs[j, 1]
-    dz = 0.0
-    if per[0] > 0.0:
-        dx -= per[0] * np.rint(dx / per[0])
-    if per[1] > 0.0:
-        dy -= per[1] * np.rint(dy / per[1])
-    if x.shape[1] == 3:
-        dz = x[i, 2] - xs[j, 2]
-        if per[2] > 0.0:
-            dz -= per[2] * np.rint(dz / per[2])
-    return dx, dy, dz
 
 
 @njit(cache=True, inline="always", fastmath=True)

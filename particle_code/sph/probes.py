@@ -10,8 +10,10 @@ import numpy as np
 from numba import njit
 
 from .energy import EnergyBudgetProbe
-from .kernels import shape_fac, shape_w
-from .pairs import kernel_args, separation
+from .kernels import shape_w
+from .pair_engine import PairTerm, sum_pairs
+from .pairs import kernel_args
+from .pressure_gradient import pressure_pair
 
 
 def _min_image(d: np.ndarray, period: np.ndarray) -> np.ndarray:
@@ -110,24 +112,6 @@ def _gauge_level(x, vol, point, zs, code, wscale, inv_h):
     return best
 
 
-@njit(cache=True)
-def _wall_particle_forces(code, fscale, inv_h, xb, pb, rhob, mb, xf, pf, rhof, mf, start, pairs, per, inside, out):
-    """Pressure force (N) of the fluid on wall particles: f_b = -sum_a m_a m_b (p_a/rho_a^2 + p_b/rho_b^2) x_ba F."""
-    for i in range(xb.shape[0]):
-        if not inside[i]:
-            continue
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(xb, i, xf, j, per)
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            f = fscale * shape_fac(code, r * inv_h)
-            s = -mf[j] * mb[i] * (pf[j] / (rhof[j] * rhof[j]) + pb[i] / (rhob[i] * rhob[i])) * f
-            out[0] += s * dx
-            out[1] += s * dy
-            if xb.shape[1] == 3:
-                out[2] += s * dz
-
-
 def wall_vertices_in(walls, region: str | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Mask of the wall vertices inside the box [lo, hi] and, if named, the [[walls]] region."""
     keep = np.all((walls.vertices >= lo) & (walls.vertices <= hi), axis=1)
@@ -160,10 +144,12 @@ def fluid_wall_force(state, lo: np.ndarray, hi: np.ndarray, region: str | None, 
         inside = np.all((xb >= lo) & (xb <= hi), axis=1)
         if split is not None:
             inside &= split.owner(xb) == split.rank
-        code, _, fs, ih = kernel_args(fl)
-        _wall_particle_forces(code, fs, ih, xb, b["pressure"], b["density"], b["mass"],
-                              f["position"], f["pressure"], f["density"], f["mass"], ctx.bf.start,
-                              ctx.bf.pairs, ctx.period, inside, out)
+        # f_b = -sum_a m_a m_b (p_a/rho_a^2 + p_b/rho_b^2) x_ba F: the pressure pair law on the
+        # wall particles' side, times m_b
+        acc = np.zeros((b.count, fl.dim))
+        prb, prf = b["pressure"] / b["density"] ** 2, f["pressure"] / f["density"] ** 2
+        sum_pairs(ctx, xb, f["position"], ctx.bf, [PairTerm(pressure_pair, "a", (prb, prf, f["mass"]))], {"a": acc})
+        out[:fl.dim] += (b["mass"][inside, None] * acc[inside]).sum(axis=0)
     loads = state.wall_loads
     if loads is not None and state.walls is not None and (split is None or split.rank == 0):
         out[:fl.dim] += loads.force[wall_vertices_in(state.walls, region, lo, hi)].sum(axis=0)

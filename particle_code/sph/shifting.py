@@ -50,91 +50,11 @@ from scene.schema import Float
 
 from . import wall_tables as wt
 from . import wall_weight as ww
-from .kernels import shape_fac, shape_w
+from .kernels import shape_w
 from .neighbour_search import context
-from .pairs import kernel_args, separation
-
-
-@njit(cache=True, parallel=True, fastmath=True)
-def concentration_sums(code, wscale, fscale, inv_h, x, v, rho, xs, vs, rhos, vols, start, pairs, per, carry,
-                       conc, grad_c, moment, grad_rho, grad_v):
-    """Add, for every particle a, the sums over its neighbours b of one set (volumes ``vols`` m^3).
-
-    conc[a] += sum V_b W_ab; grad_c[a] += sum V_b grad_a W_ab (1/m); and with ``carry``
-    moment[a] += sum V_b grad_a W_ab (x) (x_b - x_a), grad_rho[a] += sum V_b (rho_b - rho_a) grad_a W_ab,
-    grad_v[a, d] += sum V_b (v_b,d - v_a,d) grad_a W_ab.  The arrays have three components
-    in 2D too (the third stays 0).  Per particle, scalars accumulate and are written once.
-    """
-    for i in prange(x.shape[0]):
-        c = gx = gy = gz = 0.0
-        mxx = mxy = mxz = myx = myy = myz = mzx = mzy = mzz = 0.0
-        rx = ry = rz = 0.0
-        uxx = uxy = uxz = uyx = uyy = uyz = uzx = uzy = uzz = 0.0   # u_dc = sum V (v_b - v_a)_d grad_c W
-        for k in range(start[i], start[i + 1]):
-            j = pairs[k]
-            dx, dy, dz = separation(x, i, xs, j, per)
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            q = r * inv_h
-            vol = vols[j]
-            c += vol * wscale * shape_w(code, q)
-            f = vol * fscale * shape_fac(code, q)       # V_b (1/r) dW/dr
-            ax, ay, az = f * dx, f * dy, f * dz         # V_b grad_a W_ab
-            gx += ax
-            gy += ay
-            gz += az
-            if carry:
-                # x_b - x_a = -(dx, dy, dz)
-                mxx -= ax * dx
-                mxy -= ax * dy
-                mxz -= ax * dz
-                myx -= ay * dx
-                myy -= ay * dy
-                myz -= ay * dz
-                mzx -= az * dx
-                mzy -= az * dy
-                mzz -= az * dz
-                drho = rhos[j] - rho[i]
-                rx += drho * ax
-                ry += drho * ay
-                rz += drho * az
-                wx = vs[j, 0] - v[i, 0]                 # v_b - v_a (0 along z in 2D)
-                wy = vs[j, 1] - v[i, 1]
-                wz = vs[j, 2] - v[i, 2] if x.shape[1] == 3 else 0.0
-                uxx += wx * ax
-                uxy += wx * ay
-                uxz += wx * az
-                uyx += wy * ax
-                uyy += wy * ay
-                uyz += wy * az
-                uzx += wz * ax
-                uzy += wz * ay
-                uzz += wz * az
-        conc[i] += c
-        grad_c[i, 0] += gx
-        grad_c[i, 1] += gy
-        grad_c[i, 2] += gz
-        if carry:
-            moment[i, 0, 0] += mxx
-            moment[i, 0, 1] += mxy
-            moment[i, 0, 2] += mxz
-            moment[i, 1, 0] += myx
-            moment[i, 1, 1] += myy
-            moment[i, 1, 2] += myz
-            moment[i, 2, 0] += mzx
-            moment[i, 2, 1] += mzy
-            moment[i, 2, 2] += mzz
-            grad_rho[i, 0] += rx
-            grad_rho[i, 1] += ry
-            grad_rho[i, 2] += rz
-            grad_v[i, 0, 0] += uxx
-            grad_v[i, 0, 1] += uxy
-            grad_v[i, 0, 2] += uxz
-            grad_v[i, 1, 0] += uyx
-            grad_v[i, 1, 1] += uyy
-            grad_v[i, 1, 2] += uyz
-            grad_v[i, 2, 0] += uzx
-            grad_v[i, 2, 1] += uzy
-            grad_v[i, 2, 2] += uzz
+from .pair_engine import PairTerm, sum_pairs
+from .pairs import kernel_args
+from .sums import difference_gradient, velocity_gradient, volume_gradient, volume_moment, volume_weight
 
 
 @njit(cache=True, inline="always")
@@ -269,20 +189,21 @@ def concentration(state):
     code, ws, fs, ih = kernel_args(fl)
     x, v, rho = f["position"], f["velocity"], f["density"]
     vol = f["mass"] / rho
-    conc = vol * (ws * shape_w(code, 0.0))       # the particle's own share; the pair lists hold b != a
-    grad_c = np.zeros((n, 3))
-    moment = np.zeros((n, 3, 3))
-    grad_rho = np.zeros((n, 3))
-    grad_v = np.zeros((n, 3, 3))
-    concentration_sums(code, ws, fs, ih, x, v, rho, x, v, rho, vol, ctx.ff.start, ctx.ff.pairs,
-                       ctx.period, True, conc, grad_c, moment, grad_rho, grad_v)
+    sums = {"conc": vol * (ws * shape_w(code, 0.0)),       # the particle's own share; the pair lists hold b != a
+            "grad_c": np.zeros((n, 3)), "moment": np.zeros((n, 3, 3)), "grad_rho": np.zeros((n, 3)),
+            "grad_v": np.zeros((n, 3, 3))}
+    sum_pairs(ctx, x, x, ctx.ff, [PairTerm(volume_weight, "conc", (vol,)), PairTerm(volume_gradient, "grad_c", (vol,)),
+                                  PairTerm(volume_moment, "moment", (vol,)),
+                                  PairTerm(difference_gradient, "grad_rho", (vol, rho, rho)),
+                                  PairTerm(velocity_gradient, "grad_v", (vol, v, v))], sums)
     # the walls count in the concentration; the carried gradients are the fluid's own
     # (renormalised, so exact for linear fields however the walls truncate the support)
     if ctx.boundary is not None:
         b = ctx.boundary.pset
-        concentration_sums(code, ws, fs, ih, x, v, rho, b["position"], b["velocity"], b["density"],
-                           b["mass"] / fl.rho0, ctx.fb.start, ctx.fb.pairs, ctx.period, False, conc, grad_c,
-                           moment, grad_rho, grad_v)
+        vb = b["mass"] / fl.rho0
+        sum_pairs(ctx, x, b["position"], ctx.fb, [PairTerm(volume_weight, "conc", (vb,)),
+                                                  PairTerm(volume_gradient, "grad_c", (vb,))], sums)
+    conc, grad_c, moment, grad_rho, grad_v = (sums[k] for k in ("conc", "grad_c", "moment", "grad_rho", "grad_v"))
     if "wall_weight" in state.case["effects"]:
         wc = ww.sheets(state)
         add_wall_sheets(wc.count, ww._views(f, dim)[1], wc.G, f["wall_weight"], conc, grad_c)

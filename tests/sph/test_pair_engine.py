@@ -79,7 +79,8 @@ def _expected(sim, state):
     out = {}
     for source, (xs, vs, rhos, ms, ps, vns) in {
             "fluid": (x, v, rho, m, p, v),
-            "walls": (b["position"], b["velocity"], b["density"], b["mass"], b["pressure"], b["no_slip_velocity"])}.items():
+            "walls": (b["position"], b["velocity"], b["density"], b["mass"], b["pressure"],
+                      b["no_slip_velocity"])}.items():
         d, r, near = _all_pairs(x, xs, fl.support, source == "fluid")
         Fab = np.where(near, F(np.where(near, r, 1.0)), 0.0)
         vab = v[:, None, :] - vs[None, :, :]
