@@ -54,7 +54,7 @@ class WallForce:
             from .sph.probes import fluid_wall_force
 
             out += fluid_wall_force(state, self.lo, self.hi, self.wall, split)
-        contacts = getattr(state.grains, "dem", {}).get("walls") if state.grains is not None else None
+        contacts = state.grains.dem.walls if state.grains is not None else None
         if contacts is not None and state.walls is not None:
             from .dem.wall_contact import wall_loads
 

@@ -4,6 +4,7 @@
                   blocks), the DEM probe kinds and the cross-field checks.
 - ``materials``   per-material properties and the pair tables the contact laws read.
 - ``setup``       ``create_grains(case)``: the ``grains`` particle set (+ rigid bodies).
+- ``context``     ``DEMContext``, what the effects share on ``grains.dem`` (declared slots).
 - ``bodies``      rigid bodies: mass properties, quaternions, the torque-free rotation.
 - ``laws``        contact laws (linear spring-dashpot, Hertz-Mindlin) and the shared
                   contact response (tangential history, Coulomb slider).

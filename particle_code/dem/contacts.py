@@ -22,6 +22,7 @@ from numba import njit, prange
 from scene.effects import Effect, register
 from scene.schema import Bool
 
+from .context import ContactLaw
 from .laws import contact_release, contact_response, hertz_law, linear_law, max_time_step_linear, rayleigh_time_step
 from .neighbours import pair_list
 
@@ -133,8 +134,8 @@ class SphereContacts(Effect):
         g = state.grains
         self.tab = self.table(g.materials)
         self.no_tension = bool(self.params["no_tension"])
-        g.dem["law"] = (type(self).law, self.tab, self.no_tension)   # walls and blocks use the same law
-        g.dem.setdefault("energy_terms", []).append(self)
+        g.dem.law = ContactLaw(type(self).law, self.tab, self.no_tension)   # walls and blocks use the same law
+        g.dem.energy_terms.append(self)
         self.dissipated = 0.0
 
     def run(self, state, t, dt):

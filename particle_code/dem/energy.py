@@ -23,24 +23,24 @@ def energy_terms(state) -> dict:
     """
     g = state.grains
     d = g.dem
-    d["track_energy"] = True
+    d.track_energy = True
     free = g["body"] < 0
     v, w = g["velocity"], g["angular_velocity"]
-    vp = d.get("velocity_prev", v)
-    wp = d.get("angular_velocity_prev", w)
-    dt = d.get("dt", 0.0)
+    vp = v if d.velocity_prev is None else d.velocity_prev
+    wp = w if d.angular_velocity_prev is None else d.angular_velocity_prev
+    dt = d.dt
     v2 = np.einsum("ij,ij->i", vp, v)
     w2 = np.einsum("ij,ij->i", wp, w)
     kin = float(0.5 * np.sum((g["mass"] * v2 + g["inertia"] * w2)[free]))
     b = g.bodies
     if b.count:
-        bv = d.get("body_velocity_prev", b.velocity)
-        bl = d.get("body_L_prev", b.L_body)
+        bv = b.velocity if d.body_velocity_prev is None else d.body_velocity_prev
+        bl = b.L_body if d.body_L_prev is None else d.body_L_prev
         kin += float(0.5 * np.sum(b.mass * np.einsum("ij,ij->i", bv, b.velocity))
                      + 0.5 * np.sum(bl * b.L_body / b.inertia))
     grav = np.asarray(getattr(state, "gravity", np.zeros(3)), float)
     pot = float(-np.sum(g["mass"] * ((g["position"] - v * dt) @ grav)))
-    terms = d.get("energy_terms", [])
+    terms = d.energy_terms
     elastic = float(sum(t.elastic_energy(state) for t in terms))
     dissipated = float(sum(t.dissipated for t in terms))
     return {"kinetic": kin, "potential": pot, "elastic": elastic, "dissipated": dissipated,

@@ -56,13 +56,14 @@ class DemIntegrator(Effect):
     def run(self, state, t, dt):
         g = state.grains
         b = self.bodies
-        if g.dem.get("track_energy"):
+        d = g.dem
+        if d.track_energy:
             # leapfrog's kinetic energy at t is 1/2 m v(t - dt/2) . v(t + dt/2) (energy.py)
-            g.dem["velocity_prev"] = g["velocity"].copy()
-            g.dem["angular_velocity_prev"] = g["angular_velocity"].copy()
-            g.dem["body_velocity_prev"] = b.velocity.copy()
-            g.dem["body_L_prev"] = b.L_body.copy()
-            g.dem["dt"] = dt
+            d.velocity_prev = g["velocity"].copy()
+            d.angular_velocity_prev = g["angular_velocity"].copy()
+            d.body_velocity_prev = b.velocity.copy()
+            d.body_L_prev = b.L_body.copy()
+            d.dt = dt
         advance_spheres(self.free, g["position"], g["velocity"], g["angular_velocity"], g["force"],
                         g["torque"], g["mass"], g["inertia"], dt)
         if b.count == 0:

@@ -13,7 +13,9 @@ carried over to its new slot (the persistent contact list keyed by the pair).
 A transposed index (for each grain, the slots where it is the second partner)
 lets the contact laws write one force per pair and every grain gather its own
 sum without races.  Pairs of the same rigid body and the corner spheres of
-polyhedral blocks (``block_corner``) are never listed.
+polyhedral blocks (``block_corner``) are never listed.  At each rebuild the wall
+contact lists each grain's wall cells within r_i + s as well
+(``wall_contact.WallCandidateList``, which follows ``builds``).
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from numba import njit, prange
 
 from scene.effects import Effect, register
 
-from ..neighbours import adjacent_cells, build_cell_list
+from ..neighbours import adjacent_cells, build_cell_list, counting_sort
 from .laws import HISTORY_WIDTH
 
 
@@ -91,25 +93,6 @@ def _pairs(pos, radius, body, corner, big, big_idx, skin, order, cell_start, cel
                 col[q + 1] = v
 
 
-@njit(cache=True)
-def _transpose(n, row_start, col):
-    """For each grain j, the slots s with col[s] == j (counting sort by col)."""
-    p = col.shape[0]
-    tstart = np.zeros(n + 1, dtype=np.int64)
-    for s in range(p):
-        tstart[col[s] + 1] += 1
-    for j in range(n):
-        tstart[j + 1] += tstart[j]
-    fill = tstart[:-1].copy()
-    tslot = np.empty(p, dtype=np.int64)
-    for i in range(n):
-        for s in range(row_start[i], row_start[i + 1]):
-            j = col[s]
-            tslot[fill[j]] = s
-            fill[j] += 1
-    return tstart, tslot
-
-
 @njit(cache=True, parallel=True)
 def _carry_history(old_start, old_col, old_hist, new_start, new_col, new_hist):
     """new_hist[slot of (i, j)] = old_hist[old slot of (i, j)] for pairs in both lists (merge of sorted rows)."""
@@ -154,7 +137,8 @@ class PairList:
         self.tstart = np.zeros(n + 1, np.int64)
         self.tslot = np.zeros(0, np.int64)
         self.hist = np.zeros((0, HISTORY_WIDTH))
-        self.ref = None
+        self.ref = None        # (N, 3) m, positions at the last build
+        self.skin = 0.0        # m, of the last build: pairs closer than r_i + r_j + skin are listed
         self.builds = 0
         self._alloc_outputs()
 
@@ -192,17 +176,19 @@ class PairList:
         hist = np.zeros((len(col), HISTORY_WIDTH))
         _carry_history(self.row_start, self.col, self.hist, row_start, col, hist)
         self.row_start, self.col, self.hist = row_start, col, hist
-        self.tstart, self.tslot = _transpose(n, row_start, col)
+        # the slots s with col[s] == j for each grain j: the stable sort of col, the rows' slots being in row order
+        self.tslot, self.tstart = counting_sort(col, n)
         self.ref = pos.copy()
+        self.skin = float(skin)
         self.builds += 1
         self._alloc_outputs()
 
 
 def pair_list(grains) -> PairList:
     """The grains' pair list (created on first use)."""
-    pl = grains.dem.get("pairs")
+    pl = grains.dem.pairs
     if pl is None:
-        pl = grains.dem["pairs"] = PairList(grains.count)
+        pl = grains.dem.pairs = PairList(grains.count)
     return pl
 
 

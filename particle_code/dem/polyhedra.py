@@ -26,7 +26,7 @@ from scene.schema import Float
 
 from ..walls.mesh import WallMesh
 from ..walls.query import build_wall_bins, refresh_wall_bins, sphere_contacts
-from .wall_contact import WallContactList, wall_contact_forces
+from .wall_contact import WallContactList, group_starts, wall_contact_forces
 
 
 @register
@@ -52,15 +52,15 @@ class BlockContact(Effect):
             self.meshes.append(mesh)
             self.bins.append(build_wall_bins(mesh, self.rmax, self.params["skin"] * self.rmax))
             self.lists.append(WallContactList())
-        g.dem["blocks"] = self
-        g.dem.setdefault("energy_terms", []).append(self)
+        g.dem.blocks = self
+        g.dem.energy_terms.append(self)
         self.dissipated = 0.0
         self.elastic = 0.0
 
     def run(self, state, t, dt):
         g = state.grains
         b = self.bodies
-        law, table, no_tension = g.dem["law"]
+        law, table, no_tension = g.dem.law
         self.elastic = 0.0
         for i, blk in enumerate(b.blocks):
             body = blk["body"]
@@ -75,10 +75,8 @@ class BlockContact(Effect):
             self.dissipated += c.released
             if len(hits.sphere) == 0:
                 continue
-            starts = np.flatnonzero(np.r_[True, hits.sphere[1:] != hits.sphere[:-1]])
-            group_start = np.r_[starts, len(hits.sphere)].astype(np.int64)
-            wall_contact_forces(law, table, blk["material"], float(b.mass[body]), group_start, hits.sphere,
-                                hits.normal, hits.overlap, hits.wall_velocity, g["velocity"],
+            wall_contact_forces(law, table, blk["material"], float(b.mass[body]), group_starts(hits.sphere),
+                                hits.sphere, hits.normal, hits.overlap, hits.wall_velocity, g["velocity"],
                                 g["angular_velocity"], g["radius"], g["contact_mass"], g["material"], c.xi,
                                 c.force, c.normal_force, c.dissipated_step, c.energy, g["force"], g["torque"],
                                 dt, no_tension)

@@ -28,6 +28,7 @@ from scene.effects import Effect, register
 
 from .laws import H_DELTA, H_ER, H_MR, hertz_law, hertz_stiffness, linear_stiffness
 from .neighbours import pair_list
+from .wall_contact import group_starts
 
 _MUR = 4  # rolling friction column of both material tables
 
@@ -139,9 +140,9 @@ class RollingResistance(Effect):
 
     def setup(self, state):
         g = state.grains
-        law, self.table, _ = g.dem["law"]
+        law, self.table, _ = g.dem.law
         self.stiffness = hertz_stiffness if law is hertz_law else linear_stiffness
-        g.dem.setdefault("energy_terms", []).append(self)
+        g.dem.energy_terms.append(self)
         self.dissipated = 0.0
 
     def run(self, state, t, dt):
@@ -154,14 +155,12 @@ class RollingResistance(Effect):
                          g["material"], p.row_start, p.col, p.hist, p.normal_force, mr, diss, dt)
             gather_pair_torques(p.row_start, p.tstart, p.tslot, mr, g["torque"])
             self.dissipated += float(diss.sum())
-        w = g.dem.get("walls")
+        w = g.dem.walls
         if w is not None and w.contacts.hits is not None and len(w.contacts.keys):
             c = w.contacts
             sph = c.sphere
-            starts = np.flatnonzero(np.r_[True, sph[1:] != sph[:-1]])
-            gs = np.r_[starts, len(sph)].astype(np.int64)
             diss = np.zeros(len(sph))
-            wall_rolling(self.stiffness, self.table, w.wall_material, gs, sph, c.normal, c.normal_force,
+            wall_rolling(self.stiffness, self.table, w.wall_material, group_starts(sph), sph, c.normal, c.normal_force,
                          g["angular_velocity"], g["radius"], g["material"], c.xi, diss, g["torque"], dt)
             self.dissipated += float(diss.sum())
 
@@ -170,7 +169,7 @@ class RollingResistance(Effect):
         # only their own springs, so it is added here
         g = state.grains
         e = float(pair_list(g).hist[:, H_ER].sum())
-        w = g.dem.get("walls")
+        w = g.dem.walls
         if w is not None:
             e += float(w.contacts.xi[:, H_ER].sum())
         return e

@@ -7,7 +7,8 @@ body_offset (N, 3) m (member centre in the body frame), contact_mass (N,) kg
 (the mass a contact sees: the body's for members), and the accumulators force,
 torque.  Rigid bodies (clumps, blocks) are attached as ``grains.bodies``
 (``bodies.RigidBodies``) and the materials as ``grains.materials``; the
-contact lists of the effects live in ``grains.dem`` (a dict), created here.
+contact lists and whatever else the effects share live in ``grains.dem`` (a
+``context.DEMContext``, its slots declared there), created here.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import numpy as np
 from ..fields import ParticleSet
 from .bodies import (RigidBodies, distribute_mass, polyhedron_mass_properties, principal_frame,
                      quat_from_matrix, rotation_matrix_np, sphere_union_mass_properties)
+from .context import DEMContext
 from .materials import Materials
 from .schema import body_names
 
@@ -258,5 +260,5 @@ def create_grains(case: dict) -> ParticleSet:
         from .bodies import empty_bodies
         pset.bodies = empty_bodies()
     pset.materials = mats
-    pset.dem = {}
+    pset.dem = DEMContext()
     return pset

@@ -1,10 +1,21 @@
 """Effect ``sphere_wall_contact``: grains against the triangle-patch walls (walls may move).
 
-Contacts come from ``particle_code.walls.query.sphere_contacts`` (the thesis
-steps: plane distance, inside-triangle test, edge, vertex; one contact per mesh
-feature, shadow contacts at neighbouring edges removed).  Each contact is a pair
-(sphere, feature id) with normal n (wall -> sphere), overlap delta, wall point q
-and wall velocity u(q) (barycentric from the vertex velocities).  The force is
+Contacts come from ``particle_code.walls.query`` (the thesis steps: plane
+distance, inside-triangle test, edge, vertex; one contact per mesh feature,
+shadow contacts at neighbouring edges removed), evaluated every step only
+against each grain's wall candidates: the cells within r_i + s of it (s the
+Verlet skin of the pair list), listed whenever the pair list is rebuilt
+(``WallCandidateList``; Verlet 1967 applied to the wall).  A grain moves at most
+s/2 between rebuilds, so no other cell can come within r_i of it; a moving wall
+(``wall_motion``, the FEM interface) shortens that: the list is made anew as soon
+as a grain's displacement plus the largest wall-vertex displacement since it was
+made could exceed s (the distance to a triangle changes by at most the largest
+displacement of its vertices).  The contacts are those of the full search over
+the wall bins to the bit (the same kernel over the same cells in the same order).
+
+Each contact is a pair (sphere, feature id) with normal n (wall -> sphere),
+overlap delta, wall point q and wall velocity u(q) (barycentric from the vertex
+velocities).  The force is
 the same law as the sphere-sphere contacts (``laws``) with m* = m_i (the wall is
 rigid: its motion is prescribed or given by the FEM program) and R* = r_i:
 
@@ -17,8 +28,10 @@ vanished in the same step and has the nearest normal (n_old . n_new > 0.9), so
 that rolling or sliding across a floor of many triangles keeps one continuous
 spring, as on one large triangle.
 
-The reaction -F acts on the wall at q: ``wall_loads`` gives it per contact, per
-cell and per vertex (barycentric), for the probes and for the FEM coupling.
+The reaction -F acts on the wall at q: ``wall_loads`` gives its sum over a wall
+region and box, for the ``wall_force`` probe.  It is not scattered to the wall
+vertices (``state.wall_loads``, ``walls.loads``, as the SPH wall terms do), so
+grains on an ``fem_interface`` wall do not load the structure.
 """
 from __future__ import annotations
 
@@ -30,7 +43,7 @@ from scene.schema import Float, Text
 
 from .laws import H_DELTA, HISTORY_WIDTH, contact_release, contact_response
 from .neighbours import max_displacement
-from ..walls.query import build_wall_bins, refresh_wall_bins, sphere_contacts
+from ..walls.query import build_wall_bins, candidate_contacts, refresh_wall_bins, wall_candidates
 
 
 @njit(cache=True)
@@ -41,16 +54,19 @@ def carry_wall_history(new_keys, new_sphere, new_normal, new_overlap, new_wall_v
     A new contact takes the row of the same (sphere, feature) key, else of the best-aligned
     unclaimed old contact of the same sphere with n_old . n_new > min_cos (the sphere moved on to
     the next feature), else starts fresh with the previous overlap delta + v_n dt (what the grain
-    moved through in the step, so the energy account sees the whole step).  Keys sorted
-    ascending (sphere-major).  released[0] = dissipation of the ended contacts
-    (``laws.contact_release``, with the relative velocity of the sphere at the old contact).
+    moved through in the step, so the energy account sees the whole step).  Keys unique and
+    sorted ascending (sphere-major), old and new: the same keys are found by a merge.
+    released[0] = dissipation of the ended contacts (``laws.contact_release``, with the
+    relative velocity of the sphere at the old contact).
     """
     nk = new_keys.shape[0]
     no = old_keys.shape[0]
     claimed = np.zeros(no, dtype=np.bool_)
     matched = np.full(nk, -1, dtype=np.int64)
+    a = 0
     for k in range(nk):
-        a = np.searchsorted(old_keys, new_keys[k])
+        while a < no and old_keys[a] < new_keys[k]:
+            a += 1
         if a < no and old_keys[a] == new_keys[k]:
             matched[k] = a
             claimed[a] = True
@@ -138,6 +154,52 @@ def wall_contact_forces(law, table, wall_material, other_mass, group_start, sphe
             torque[i, 2] -= a * (nx * fy - ny * fx)
 
 
+def group_starts(sphere) -> np.ndarray:
+    """(G + 1,) int64: where each sphere's run of contacts starts in ``sphere`` (sorted), and the end."""
+    cut = np.flatnonzero(sphere[1:] != sphere[:-1]) + 1
+    return np.concatenate(([0], cut, [len(sphere)])).astype(np.int64)
+
+
+class WallCandidateList:
+    """Each grain's wall candidates (``walls.query.WallCandidates``: the cells within r_i + skin), kept
+    with the Verlet pair list (see the module doc for when they are complete)."""
+
+    def __init__(self, skin: float):
+        self.skin = float(skin)      # m
+        self.lists = None            # walls.query.WallCandidates
+        self.ref = None              # (N, 3) m, grain positions when they were made
+        self.ref_vertices = None     # (V, 3) m, wall vertices then
+        self.wall_moved = 0.0        # m, the largest wall-vertex displacement since
+        self.synced = False          # made at a pair-list build (its rebuild test bounds the grains' motion)
+        self.pairs_seen = -1         # the pair list's build count then
+        self.builds = 0
+        self._seen = None            # the vertex array wall_moved was computed for
+
+    def stale(self, pos, mesh, pairs) -> bool:
+        """True if the lists may miss a cell some grain touches now, or the pair list was rebuilt."""
+        if self.lists is None or self.lists.n_cells != mesh.n_cells or len(self.ref) != len(pos):
+            return True
+        if pairs is not None and pairs.builds != self.pairs_seen:
+            return True
+        if mesh.vertices is not self._seen:
+            # move_to installs a new vertex array: only then can the wall have moved (an O(V) check)
+            self._seen = mesh.vertices
+            self.wall_moved = float(np.sqrt(((mesh.vertices - self.ref_vertices) ** 2).sum(1).max(initial=0.0)))
+        if self.synced and self.wall_moved == 0.0:
+            return False             # grains moved < skin/2 since: the pair list is not stale
+        return max_displacement(pos, self.ref) + self.wall_moved > self.skin
+
+    def build(self, pos, radius, mesh, bins, pairs):
+        self.lists = wall_candidates(pos, radius + self.skin, mesh, bins)
+        self.ref = pos.copy()
+        self.ref_vertices = mesh.vertices.copy()
+        self._seen = mesh.vertices
+        self.wall_moved = 0.0
+        self.pairs_seen = -1 if pairs is None else pairs.builds
+        self.synced = (pairs is not None and pairs.ref is not None and 0.5 * pairs.skin <= self.skin
+                       and np.array_equal(pos, pairs.ref))
+        self.builds += 1
+
 
 class WallContactList:
     """Persistent sphere-feature contacts of one mesh, with their springs and last forces."""
@@ -155,10 +217,13 @@ class WallContactList:
         self.released = 0.0
 
     def update(self, hits, n_features, grains, dt):
+        """Take this step's contacts (``SphereContacts``), carrying the springs over; returns them by key."""
         keys = hits.sphere * n_features + hits.feature
-        order = np.argsort(keys, kind="stable")
-        hits = type(hits)(*(np.ascontiguousarray(a[order]) for a in hits))
-        keys = keys[order]
+        if not np.all(keys[1:] > keys[:-1]):
+            # the wall queries give them by sphere and feature already; a filtered or merged list may not
+            order = np.argsort(keys, kind="stable")
+            hits = type(hits)(*(np.ascontiguousarray(a[order]) for a in hits))
+            keys = keys[order]
         xi = np.zeros((len(keys), HISTORY_WIDTH))
         released = np.zeros(1)
         carry_wall_history(keys, hits.sphere, hits.normal, hits.overlap, hits.wall_velocity, self.keys,
@@ -187,30 +252,6 @@ def wall_loads(contacts: WallContactList, mesh, region: str | None = None, box_m
     if box_max is not None:
         sel &= np.all(h.point <= np.asarray(box_max), axis=1)
     return -contacts.force[sel].sum(axis=0)
-
-
-def wall_vertex_loads(contacts: WallContactList, mesh) -> np.ndarray:
-    """Reaction forces on the wall vertices (V, 3) N, each contact's -F split barycentrically on its cell."""
-    from ..walls.geometry import closest_point_on_triangle
-
-    out = np.zeros((mesh.n_vertices, 3))
-    h = contacts.hits
-    if h is None:
-        return out
-    for s in range(len(h.sphere)):
-        c = mesh.cells[h.cell[s]]
-        a, b, cc = mesh.vertices[c]
-        q, _ = closest_point_on_triangle(h.point[s], a, b, cc)
-        # barycentric coordinates of q
-        v0, v1, v2 = b - a, cc - a, q - a
-        d00, d01, d11 = v0 @ v0, v0 @ v1, v1 @ v1
-        d20, d21 = v2 @ v0, v2 @ v1
-        den = d00 * d11 - d01 * d01
-        v = (d11 * d20 - d01 * d21) / den
-        w = (d00 * d21 - d01 * d20) / den
-        for vert, wt in zip(c, (1 - v - w, v, w)):
-            out[vert] -= wt * contacts.force[s]
-    return out
 
 
 @register
@@ -242,58 +283,40 @@ class SphereWallContact(Effect):
         self.mesh = None
         self.bins = None
         self._vertices = None
-        self.cand = np.zeros(0, np.int64)
-        self.cand_ref = None
-        self.cand_builds = 0
+        # the pair list's skin (grain_neighbours), also without it
+        skin = self.case["granular"]["skin"] * float(g["radius"].min()) if g.count else 0.0
+        self.candidates = WallCandidateList(skin)
         self.contacts = WallContactList()
-        g.dem["walls"] = self
-        g.dem.setdefault("energy_terms", []).append(self)
+        g.dem.walls = self
+        g.dem.energy_terms.append(self)
         self.dissipated = 0.0
         self.elastic = 0.0
-
-    def _candidates(self, g, mesh):
-        """Spheres within ``skin`` of a wall (Verlet idea: only they can touch it before anything has
-        moved skin/2), so that the per-step query runs over the few grains near the walls."""
-        inflated = g["radius"] + self.cand_skin
-        hits = sphere_contacts(g["position"], inflated, mesh, self.bins)
-        self.cand = np.unique(hits.sphere).astype(np.int64)
-        self.cand_ref = g["position"].copy()
-        self.cand_vertices = mesh.vertices.copy()
-        self.cand_builds += 1
 
     def run(self, state, t, dt):
         g = state.grains
         mesh = state.walls
         if mesh is None or g.count == 0:
             return
-        stale = False
         if mesh is not self.mesh:
             self.mesh = mesh
-            self.cand_skin = self.params["skin"] * self.rmax
-            # bins reach the inflated radii of the candidate search, plus wall motion of one skin
-            self.bins = build_wall_bins(mesh, self.rmax + self.cand_skin, self.cand_skin)
-            stale = True
+            # bins for the candidate search (reach r_max + skin), valid while the wall moves up to their skin
+            self.bins = build_wall_bins(mesh, self.rmax + self.candidates.skin, self.params["skin"] * self.rmax)
+            self.candidates.lists = None
         elif mesh.vertices is not self._vertices:
-            # move_to installs a new vertex array: only then can the bins be stale (an O(V) check)
             self.bins = refresh_wall_bins(self.bins, mesh)
-            moved = np.sqrt(((mesh.vertices - self.cand_vertices) ** 2).sum(1).max(initial=0.0))
-            stale = moved > 0.25 * self.cand_skin
         self._vertices = mesh.vertices
-        if stale or max_displacement(g["position"], self.cand_ref) > 0.25 * self.cand_skin:
-            self._candidates(g, mesh)
-        law, table, no_tension = g.dem["law"]
-        cand = self.cand
-        hits = sphere_contacts(g["position"][cand], g["radius"][cand], mesh, self.bins)
-        hits = hits._replace(sphere=cand[hits.sphere])
+        pos, radius = g["position"], g["radius"]
+        if self.candidates.stale(pos, mesh, g.dem.pairs):
+            self.candidates.build(pos, radius, mesh, self.bins, g.dem.pairs)
+        hits = candidate_contacts(pos, radius, mesh, self.bins, self.candidates.lists)
+        law, table, no_tension = g.dem.law
         c = self.contacts
         hits = c.update(hits, mesh.n_features, g, dt)
         self.dissipated += c.released
         if len(hits.sphere) == 0:
             self.elastic = 0.0
             return
-        starts = np.flatnonzero(np.r_[True, hits.sphere[1:] != hits.sphere[:-1]])
-        group_start = np.r_[starts, len(hits.sphere)].astype(np.int64)
-        wall_contact_forces(law, table, self.wall_material, np.inf, group_start, hits.sphere, hits.normal,
+        wall_contact_forces(law, table, self.wall_material, np.inf, group_starts(hits.sphere), hits.sphere, hits.normal,
                             hits.overlap, hits.wall_velocity, g["velocity"], g["angular_velocity"],
                             g["radius"], g["contact_mass"], g["material"], c.xi, c.force, c.normal_force,
                             c.dissipated_step, c.energy, g["force"], g["torque"], dt, no_tension)

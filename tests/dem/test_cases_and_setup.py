@@ -106,3 +106,22 @@ def test_resting_clump_probes_weigh_it():
     assert abs(body[2] / weight - 1) < 1e-3
     # mass properties: three equal, non-overlapping spheres
     assert b.mass[0] == pytest.approx(3 * 2500 * 4 / 3 * math.pi * 0.01 ** 3, rel=2e-2)
+
+
+def test_effects_share_only_the_declared_context_slots():
+    """grains.dem is a DEMContext: its owners fill the declared slots; an undeclared one is refused."""
+    from particle_code.dem.context import ContactLaw, DEMContext
+    from particle_code.dem.neighbours import PairList
+
+    case = make_case({"materials": [material()],
+                      "spheres": [{"position": [0.0, 0.0, 0.0101], "radius": 0.01, "material": "m"}]},
+                     {"grain_neighbours": {}, "linear_spring_dashpot": {}, "sphere_wall_contact": {},
+                      "gravity": {}, "dem_integrator": {}}, end=1e-3, walls=True)
+    sim = simulation(case, plane_patch([-0.1, -0.1, 0.0], [0.2, 0, 0], [0, 0.2, 0], 0.05))
+    sim.run()
+    d = sim.state.grains.dem
+    assert isinstance(d, DEMContext) and isinstance(d.pairs, PairList) and isinstance(d.law, ContactLaw)
+    assert d.walls.name == "sphere_wall_contact" and d.blocks is None
+    assert [e.name for e in d.energy_terms] == ["linear_spring_dashpot", "sphere_wall_contact"]
+    with pytest.raises(AttributeError):
+        d.pair_list = d.pairs

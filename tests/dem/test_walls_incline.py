@@ -38,7 +38,7 @@ def _sphere_on_floor(spacing, velocity, omega, gravity, mu, end, dt, start=(0.0,
     rec = {"t": [], "x": [], "n": [], "fn": []}
 
     def on_step(s):
-        w = s.state.grains.dem["walls"].contacts
+        w = s.state.grains.dem.walls.contacts
         rec["t"].append(s.state.t)
         rec["x"].append(s.state.grains["position"][0].copy())
         rec["n"].append(len(w.keys))

@@ -46,7 +46,6 @@ class WallCandidates(NamedTuple):
     sphere: np.ndarray         # (S,) int64 spheres with at least one candidate cell, increasing
     start: np.ndarray          # (S + 1,) int64 their rows in ``cell``
     cell: np.ndarray           # (M,) int64 candidate cells of each sphere, increasing
-    owner: np.ndarray          # (M,) int64 the sphere of each entry of ``cell``
     n_cells: int               # cells of the mesh they were made for
 
     @property
@@ -154,9 +153,8 @@ def _keep_one_per_feature(a, m, nearest2, tol, f, e, keep):
 
 @njit(cache=True, parallel=True)
 def sphere_contacts_kernel(spheres, centers, radii, rows, list_start, list_cells, offsets, vertices, cells,
-                           cell_edges, cell_normal, edge_normal, vertex_normal, vertex_velocity, cell_center,
-                           cell_radius, n_cells, n_edges, coplanar_tol, f, e, keep,
-                           o_valid, o_cell, o_feat, o_kind, o_point, o_normal, o_overlap, o_vel):
+                           cell_edges, cell_normal, edge_normal, vertex_normal, cell_center, cell_radius,
+                           n_cells, n_edges, coplanar_tol, f, e, keep, count):
     """Sphere-wall contacts, one per touched feature (thesis steps 1-4; see ``sphere_contacts``).
 
     Query s: sphere i = spheres[s] (centre p, radius r) against the cells
@@ -176,15 +174,18 @@ def sphere_contacts_kernel(spheres, centers, radii, rows, list_start, list_cells
       dropped when q lies on or behind (tolerance ``coplanar_tol`` r) the
       tangent plane of a kept face contact or of a deeper kept edge/vertex
       contact: the plane of that contact already gives it.
-    Query s owns the slots offsets[s] .. offsets[s + 1] - 1 (as many as its cells
-    closer than r, or more) of the o_* arrays and of the scratch f (K, 8), e
-    (K, 4), keep (K,); its contacts fill the first of them, o_valid marks them.
+    Query s owns the scratch rows offsets[s] .. offsets[s + 1] - 1 (as many as
+    its cells closer than r, or more) of f (K, 8) and e (K, 4) (one raw contact a
+    row) and keep (K,); it leaves count[s] contacts, their rows in
+    e[offsets[s] + t, _ORD], t < count[s], by increasing feature id
+    (``_gather_contacts`` writes them out).
     """
     dim = centers.shape[1]
     for s in prange(spheres.shape[0]):
         a = offsets[s]
         cap = offsets[s + 1] - a
         row = rows[s]
+        count[s] = 0
         if cap == 0 or row < 0:
             continue
         i = spheres[s]
@@ -225,23 +226,39 @@ def sphere_contacts_kernel(spheres, centers, radii, rows, list_start, list_cells
             f[j, _SD2] = sign * d2
             m += 1
         _keep_one_per_feature(a, m, nearest2, coplanar_tol * r, f, e, keep)
-        t = a
+        # the kept rows by increasing feature id (insertion sort; the depth order is done with)
+        t = 0
         for j in range(a, a + m):
             if not keep[j]:
                 continue
+            q = t - 1
+            while q >= 0 and e[e[a + q, _ORD], _FID] > e[j, _FID]:
+                e[a + q + 1, _ORD] = e[a + q, _ORD]
+                q -= 1
+            e[a + q + 1, _ORD] = j
+            t += 1
+        count[s] = t
+
+
+@njit(cache=True, parallel=True)
+def _gather_contacts(spheres, offsets, count, start, f, e, vertices, cells, vertex_velocity,
+                     o_sphere, o_cell, o_feat, o_kind, o_point, o_normal, o_overlap, o_vel):
+    """Contact start[s] + t is the t-th of query s (``sphere_contacts_kernel``); its wall velocity
+    is interpolated with the barycentrics of the point in the reporting cell."""
+    dim = o_point.shape[1]
+    for s in prange(count.shape[0]):
+        for t in range(count[s]):
+            j = e[offsets[s] + t, _ORD]
+            o = start[s] + t
             c = e[j, _CEL]
-            o_valid[t] = True
-            o_cell[t] = c
-            o_feat[t] = e[j, _FID]
-            o_kind[t] = e[j, _KIND]
-            o_point[t, 0] = f[j, _QX]
-            o_point[t, 1] = f[j, _QY]
-            o_normal[t, 0] = f[j, _NX]
-            o_normal[t, 1] = f[j, _NY]
-            if dim == 3:
-                o_point[t, 2] = f[j, _QZ]
-                o_normal[t, 2] = f[j, _NZ]
-            o_overlap[t] = f[j, _OV]
+            o_sphere[o] = spheres[s]
+            o_cell[o] = c
+            o_feat[o] = e[j, _FID]
+            o_kind[o] = e[j, _KIND]
+            for d in range(dim):
+                o_point[o, d] = f[j, _QX + d]
+                o_normal[o, d] = f[j, _NX + d]
+            o_overlap[o] = f[j, _OV]
             # a shared feature's point is the same from every cell; recompute its
             # barycentrics in the reporting cell for the velocity
             qx, qy, qz, u, v, w, code = closest_point_on_cell(f[j, _QX], f[j, _QY], f[j, _QZ], c, vertices,
@@ -250,8 +267,7 @@ def sphere_contacts_kernel(spheres, centers, radii, rows, list_start, list_cells
                 vel = u * vertex_velocity[cells[c, 0], d] + v * vertex_velocity[cells[c, 1], d]
                 if dim == 3:
                     vel += w * vertex_velocity[cells[c, 2], d]
-                o_vel[t, d] = vel
-            t += 1
+                o_vel[o, d] = vel
 
 
 @njit(cache=True, parallel=True)
@@ -296,25 +312,25 @@ def _checked(centers, radii, mesh, what):
     return c, r
 
 
-def _contacts(spheres, c, r, rows, list_start, list_cells, offsets, owner, mesh, bins, coplanar_tol):
-    """``sphere_contacts_kernel`` over the queries, its slots compacted (``owner``: the sphere of each slot)."""
+def _contacts(spheres, c, r, rows, list_start, list_cells, offsets, mesh, bins, coplanar_tol):
+    """``sphere_contacts_kernel`` over the queries, then ``_gather_contacts`` into exact-size arrays."""
     m = int(offsets[-1])
     dim = mesh.dim
-    valid = np.zeros(m, dtype=np.bool_)
-    cell = np.empty(m, dtype=np.int64)
-    feat = np.empty(m, dtype=np.int64)
-    kind = np.empty(m, dtype=np.int64)
-    point = np.empty((m, dim))
-    normal = np.empty((m, dim))
-    overlap = np.empty(m)
-    vel = np.empty((m, dim))
+    f = np.empty((m, 8))
+    e = np.empty((m, 4), dtype=np.int64)
+    count = np.empty(len(spheres), dtype=np.int64)
     sphere_contacts_kernel(spheres, c, r, rows, list_start, list_cells, offsets, mesh.vertices, mesh.cells,
                            mesh.cell_edges, mesh.cell_normal, mesh.edge_normal, mesh.vertex_normal,
-                           mesh.vertex_velocity, bins.cell_center, bins.cell_radius, mesh.n_cells, mesh.n_edges,
-                           float(coplanar_tol), np.empty((m, 8)), np.empty((m, 4), dtype=np.int64),
-                           np.empty(m, dtype=np.bool_), valid, cell, feat, kind, point, normal, overlap, vel)
-    return SphereContacts(owner[valid], cell[valid], feat[valid], kind[valid].astype(np.int8),
-                          point[valid], normal[valid], overlap[valid], vel[valid])
+                           bins.cell_center, bins.cell_radius, mesh.n_cells, mesh.n_edges, float(coplanar_tol),
+                           f, e, np.empty(m, dtype=np.bool_), count)
+    start = np.zeros(len(spheres) + 1, dtype=np.int64)
+    np.cumsum(count, out=start[1:])
+    k = int(start[-1])
+    out = SphereContacts(np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64),
+                         np.empty(k, dtype=np.int8), np.empty((k, dim)), np.empty((k, dim)), np.empty(k),
+                         np.empty((k, dim)))
+    _gather_contacts(spheres, offsets, count, start, f, e, mesh.vertices, mesh.cells, mesh.vertex_velocity, *out)
+    return out
 
 
 def sphere_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins: WallBins,
@@ -326,16 +342,14 @@ def sphere_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins
     keep a sphere rolling across many small coplanar triangles at ONE contact
     with the same normal and overlap as on one large triangle.  The bins must
     have been built with a cutoff >= the largest radius.  Contacts are ordered
-    by sphere.  ``coplanar_tol`` is relative to the radius.
+    by sphere, then feature id.  ``coplanar_tol`` is relative to the radius.
     """
     c, r = _checked(centers, radii, mesh, "sphere_contacts")
     check_bins(bins, mesh, float(r.max(initial=0.0)), "sphere_contacts")
     n = c.shape[0]
     rows, offsets, _ = _cells_near_all(c, r, mesh, bins, False)
-    spheres = np.arange(n, dtype=np.int64)
-    owner = np.repeat(spheres, np.diff(offsets))
-    return _contacts(spheres, c, r, rows, bins.bin_start, bins.bin_cells, offsets, owner, mesh, bins,
-                     coplanar_tol)
+    return _contacts(np.arange(n, dtype=np.int64), c, r, rows, bins.bin_start, bins.bin_cells, offsets, mesh,
+                     bins, coplanar_tol)
 
 
 def wall_candidates(centers: np.ndarray, reach: np.ndarray, mesh: WallMesh, bins: WallBins) -> WallCandidates:
@@ -352,7 +366,7 @@ def wall_candidates(centers: np.ndarray, reach: np.ndarray, mesh: WallMesh, bins
     sphere = np.flatnonzero(counts).astype(np.int64)
     start = np.zeros(len(sphere) + 1, dtype=np.int64)
     np.cumsum(counts[sphere], out=start[1:])
-    return WallCandidates(sphere, start, cells, np.repeat(sphere, counts[sphere]), mesh.n_cells)
+    return WallCandidates(sphere, start, cells, mesh.n_cells)
 
 
 def candidate_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins: WallBins,
@@ -372,5 +386,5 @@ def candidate_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, b
         raise ValueError(f"candidate_contacts: candidates for {candidates.n_cells} cells, bins for "
                          f"{bins.n_cells}, mesh has {mesh.n_cells}")
     rows = np.arange(len(candidates.sphere), dtype=np.int64)
-    return _contacts(candidates.sphere, c, r, rows, candidates.start, candidates.cell, candidates.start,
-                     candidates.owner, mesh, bins, coplanar_tol)
+    return _contacts(candidates.sphere, c, r, rows, candidates.start, candidates.cell, candidates.start, mesh,
+                     bins, coplanar_tol)
