@@ -1,8 +1,8 @@
 """Effects ``linear_spring_dashpot`` and ``hertz_mindlin``: sphere-sphere contact forces.
 
 One pair driver (``sphere_pair_forces``) over the Verlet list of
-``grain_neighbours``, called with the law (``laws.linear_law`` or
-``laws.hertz_law``); one gather (``gather_pair_loads``) sums each grain's pair
+``grain_neighbours``, called with the law's code (``laws.LINEAR`` or
+``laws.HERTZ``); one gather (``gather_pair_loads``) sums each grain's pair
 forces and torques in race-free gather form.  The formulas are in ``laws``.
 
 Geometry of pair (i, j): n = (x_i - x_j)/|x_i - x_j| (towards i), overlap
@@ -23,12 +23,13 @@ from scene.effects import Effect, register
 from scene.schema import Bool
 
 from .context import ContactLaw
-from .laws import contact_release, contact_response, hertz_law, linear_law, max_time_step_linear, rayleigh_time_step
+from .laws import (HERTZ, LINEAR, contact_law, contact_release, contact_response, max_time_step_linear,
+                   rayleigh_time_step)
 from .neighbours import pair_list
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def sphere_pair_forces(law, table, pos, vel, omega, radius, cmass, material, row_start, col, hist,
+def sphere_pair_forces(law_code, table, pos, vel, omega, radius, cmass, material, row_start, col, hist,
                        pf, ti, tj, fnormal, diss, energy, dt, no_tension):
     """Per-pair force on i, torques on i and j, normal force, dissipated and elastic energy (see module doc)."""
     n = pos.shape[0]
@@ -65,7 +66,7 @@ def sphere_pair_forces(law, table, pos, vel, omega, radius, cmass, material, row
                 continue
             m_eff = cmass[i] * cmass[j] / (cmass[i] + cmass[j])
             r_eff = radius[i] * radius[j] / rs
-            fel, cn, kt, ct, mu, un = law(delta, m_eff, r_eff, material[i], material[j], table)
+            fel, cn, kt, ct, mu, un = contact_law(law_code, delta, m_eff, r_eff, material[i], material[j], table)
             fx, fy, fz, fn, dis, el = contact_response(nx, ny, nz, vx, vy, vz, delta, fel, cn, kt, ct, mu, un,
                                                        hist, s, dt, no_tension)
             pf[s, 0] = fx
@@ -115,7 +116,7 @@ def gather_pair_loads(row_start, tstart, tslot, pf, ti, tj, force, torque):
 
 
 class SphereContacts(Effect):
-    """Common part of the sphere-sphere contact laws: run the pair driver with ``law`` and gather."""
+    """Common part of the sphere-sphere contact laws: run the pair driver with ``law_code`` and gather."""
 
     phase = "forces"
     parameters = {"no_tension": Bool(default=False,
@@ -125,7 +126,7 @@ class SphereContacts(Effect):
                          "torque": 3, "radius": 1, "contact_mass": 1}}
     requires = ("grain_neighbours", "dem_integrator")
     needs = ("granular",)
-    law = None
+    law_code = None
 
     def table(self, materials):
         raise NotImplementedError
@@ -134,7 +135,7 @@ class SphereContacts(Effect):
         g = state.grains
         self.tab = self.table(g.materials)
         self.no_tension = bool(self.params["no_tension"])
-        g.dem.law = ContactLaw(type(self).law, self.tab, self.no_tension)   # walls and blocks use the same law
+        g.dem.law = ContactLaw(type(self).law_code, self.tab, self.no_tension)   # walls and blocks use the same law
         g.dem.energy_terms.append(self)
         self.dissipated = 0.0
 
@@ -143,7 +144,7 @@ class SphereContacts(Effect):
         p = pair_list(g)
         if p.pairs == 0:
             return
-        sphere_pair_forces(type(self).law, self.tab, g["position"], g["velocity"], g["angular_velocity"],
+        sphere_pair_forces(self.law_code, self.tab, g["position"], g["velocity"], g["angular_velocity"],
                            g["radius"], g["contact_mass"], g["material"], p.row_start, p.col, p.hist,
                            p.force, p.torque_i, p.torque_j, p.normal_force, p.dissipated, p.energy, dt,
                            self.no_tension)
@@ -167,7 +168,7 @@ class LinearSpringDashpot(SphereContacts):
 
     name = "linear_spring_dashpot"
     excludes = ("hertz_mindlin",)
-    law = staticmethod(linear_law)
+    law_code = LINEAR
 
     def table(self, materials):
         return materials.linear_table()
@@ -190,7 +191,7 @@ class HertzMindlin(SphereContacts):
 
     name = "hertz_mindlin"
     excludes = ("linear_spring_dashpot",)
-    law = staticmethod(hertz_law)
+    law_code = HERTZ
 
     def table(self, materials):
         return materials.hertz_table()

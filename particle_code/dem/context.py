@@ -27,7 +27,7 @@ import numpy as np
 class ContactLaw(NamedTuple):
     """The sphere-sphere law as the other contacts reuse it (``laws``)."""
 
-    law: object             # numba law function, ``laws.linear_law`` or ``laws.hertz_law``
+    code: int               # ``laws.LINEAR`` or ``laws.HERTZ`` (``laws.contact_law``)
     table: np.ndarray       # (M, M, 5) per-pair parameters (``materials``)
     no_tension: bool        # normal force cut at zero
 

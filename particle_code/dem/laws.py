@@ -61,6 +61,21 @@ def hertz_law(delta, m_eff, r_eff, mi, mj, table):
     return fel, cn, kt, ct, table[mi, mj, 3], 8.0 / 15.0 * E * a * delta * delta
 
 
+# The laws by integer code: the drivers take the code, not the function.  Why: a numba
+# function passed as an argument made the drivers' cache miss in every new process
+# (``wall_contact_forces`` compiled at the first step of every block run); the branch
+# on the code is the same for every pair, so it predicts perfectly.
+LINEAR, HERTZ = 0, 1
+
+
+@njit(cache=True, inline="always")
+def contact_law(code, delta, m_eff, r_eff, mi, mj, table):
+    """(f_el, c_n, k_t, c_t, mu, u_n) of law ``code`` (``LINEAR`` or ``HERTZ``) at overlap delta (m)."""
+    if code == HERTZ:
+        return hertz_law(delta, m_eff, r_eff, mi, mj, table)
+    return linear_law(delta, m_eff, r_eff, mi, mj, table)
+
+
 # Columns of a contact's history row (carried across steps with the contact):
 # the tangential spring xi (3) and, for the energy account, the previous step's
 # normal force, overlap, normal elastic energy, tangential force (3) and tangential energy.
@@ -182,3 +197,11 @@ def linear_stiffness(delta, r_eff, mi, mj, table):
 def hertz_stiffness(delta, r_eff, mi, mj, table):
     """Tangent normal stiffness of Hertz, S_n = 2 E* sqrt(R* delta) (N/m)."""
     return 2.0 * table[mi, mj, 0] * math.sqrt(r_eff * delta)
+
+
+@njit(cache=True, inline="always")
+def contact_stiffness(code, delta, r_eff, mi, mj, table):
+    """The normal stiffness (N/m) of law ``code`` at overlap delta: k_n (linear), S_n (Hertz)."""
+    if code == HERTZ:
+        return hertz_stiffness(delta, r_eff, mi, mj, table)
+    return linear_stiffness(delta, r_eff, mi, mj, table)

@@ -60,7 +60,7 @@ class BlockContact(Effect):
     def run(self, state, t, dt):
         g = state.grains
         b = self.bodies
-        law, table, no_tension = g.dem.law
+        law_code, table, no_tension = g.dem.law
         self.elastic = 0.0
         for i, blk in enumerate(b.blocks):
             body = blk["body"]
@@ -75,7 +75,7 @@ class BlockContact(Effect):
             self.dissipated += c.released
             if len(hits.sphere) == 0:
                 continue
-            wall_contact_forces(law, table, blk["material"], float(b.mass[body]), group_starts(hits.sphere),
+            wall_contact_forces(law_code, table, blk["material"], float(b.mass[body]), group_starts(hits.sphere),
                                 hits.sphere, hits.normal, hits.overlap, hits.wall_velocity, g["velocity"],
                                 g["angular_velocity"], g["radius"], g["contact_mass"], g["material"], c.xi,
                                 c.force, c.normal_force, c.dissipated_step, c.energy, g["force"], g["torque"],

@@ -26,7 +26,7 @@ from numba import njit, prange
 
 from scene.effects import Effect, register
 
-from .laws import H_DELTA, H_ER, H_MR, hertz_law, hertz_stiffness, linear_stiffness
+from .laws import H_DELTA, H_ER, H_MR, contact_stiffness
 from .neighbours import pair_list
 from .wall_contact import group_starts
 
@@ -34,13 +34,13 @@ _MUR = 4  # rolling friction column of both material tables
 
 
 @njit(cache=True, inline="always")
-def rolling_torque(stiffness, table, mi, mj, r_eff, fn, nx, ny, nz, wx, wy, wz, hist, s, dt):
+def rolling_torque(law_code, table, mi, mj, r_eff, fn, nx, ny, nz, wx, wy, wz, hist, s, dt):
     """Update the rolling spring of contact row hist[s]; return (M_r (3), dissipated energy of the step)."""
     mur = table[mi, mj, _MUR]
     delta = hist[s, H_DELTA]
     if mur <= 0.0 or fn <= 0.0 or delta <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    kr = 2.25 * stiffness(delta, r_eff, mi, mj, table) * mur * mur * r_eff * r_eff
+    kr = 2.25 * contact_stiffness(law_code, delta, r_eff, mi, mj, table) * mur * mur * r_eff * r_eff
     wn = wx * nx + wy * ny + wz * nz
     wx -= wn * nx
     wy -= wn * ny
@@ -68,7 +68,7 @@ def rolling_torque(stiffness, table, mi, mj, r_eff, fn, nx, ny, nz, wx, wy, wz, 
 
 
 @njit(cache=True, parallel=True)
-def pair_rolling(stiffness, table, pos, omega, radius, material, row_start, col, hist, fnormal, mr, diss, dt):
+def pair_rolling(law_code, table, pos, omega, radius, material, row_start, col, hist, fnormal, mr, diss, dt):
     n = pos.shape[0]
     for i in prange(n):
         for s in range(row_start[i], row_start[i + 1]):
@@ -82,7 +82,7 @@ def pair_rolling(stiffness, table, pos, omega, radius, material, row_start, col,
             dz = pos[i, 2] - pos[j, 2]
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
             r_eff = radius[i] * radius[j] / (radius[i] + radius[j])
-            m0, m1, m2, ds = rolling_torque(stiffness, table, material[i], material[j], r_eff, fnormal[s],
+            m0, m1, m2, ds = rolling_torque(law_code, table, material[i], material[j], r_eff, fnormal[s],
                                             dx / d, dy / d, dz / d, omega[i, 0] - omega[j, 0],
                                             omega[i, 1] - omega[j, 1], omega[i, 2] - omega[j, 2], hist, s, dt)
             mr[s, 0] = m0
@@ -112,13 +112,13 @@ def gather_pair_torques(row_start, tstart, tslot, mr, torque):
 
 
 @njit(cache=True, parallel=True)
-def wall_rolling(stiffness, table, wall_material, group_start, sphere, normal, fnormal, omega, radius, material,
+def wall_rolling(law_code, table, wall_material, group_start, sphere, normal, fnormal, omega, radius, material,
                  hist, diss, torque, dt):
     for g in prange(group_start.shape[0] - 1):
         i = sphere[group_start[g]]
         for s in range(group_start[g], group_start[g + 1]):
             mj = material[i] if wall_material < 0 else wall_material
-            m0, m1, m2, ds = rolling_torque(stiffness, table, material[i], mj, radius[i], fnormal[s],
+            m0, m1, m2, ds = rolling_torque(law_code, table, material[i], mj, radius[i], fnormal[s],
                                             normal[s, 0], normal[s, 1], normal[s, 2], omega[i, 0], omega[i, 1],
                                             omega[i, 2], hist, s, dt)
             torque[i, 0] += m0
@@ -140,8 +140,7 @@ class RollingResistance(Effect):
 
     def setup(self, state):
         g = state.grains
-        law, self.table, _ = g.dem.law
-        self.stiffness = hertz_stiffness if law is hertz_law else linear_stiffness
+        self.law_code, self.table, _ = g.dem.law
         g.dem.energy_terms.append(self)
         self.dissipated = 0.0
 
@@ -151,7 +150,7 @@ class RollingResistance(Effect):
         if p.pairs:
             mr = np.empty((p.pairs, 3))
             diss = np.empty(p.pairs)
-            pair_rolling(self.stiffness, self.table, g["position"], g["angular_velocity"], g["radius"],
+            pair_rolling(self.law_code, self.table, g["position"], g["angular_velocity"], g["radius"],
                          g["material"], p.row_start, p.col, p.hist, p.normal_force, mr, diss, dt)
             gather_pair_torques(p.row_start, p.tstart, p.tslot, mr, g["torque"])
             self.dissipated += float(diss.sum())
@@ -160,7 +159,7 @@ class RollingResistance(Effect):
             c = w.contacts
             sph = c.sphere
             diss = np.zeros(len(sph))
-            wall_rolling(self.stiffness, self.table, w.wall_material, group_starts(sph), sph, c.normal, c.normal_force,
+            wall_rolling(self.law_code, self.table, w.wall_material, group_starts(sph), sph, c.normal, c.normal_force,
                          g["angular_velocity"], g["radius"], g["material"], c.xi, diss, g["torque"], dt)
             self.dissipated += float(diss.sum())
 

@@ -41,7 +41,7 @@ from numba import njit, prange
 from scene.effects import Effect, register
 from scene.schema import Float, Text
 
-from .laws import H_DELTA, HISTORY_WIDTH, contact_release, contact_response
+from .laws import H_DELTA, HISTORY_WIDTH, contact_law, contact_release, contact_response
 from .neighbours import max_displacement
 from ..walls.query import build_wall_bins, candidate_contacts, refresh_wall_bins, wall_candidates
 
@@ -117,7 +117,7 @@ def carry_wall_history(new_keys, new_sphere, new_normal, new_overlap, new_wall_v
 
 
 @njit(cache=True, parallel=True)
-def wall_contact_forces(law, table, wall_material, other_mass, group_start, sphere, normal, overlap, wall_vel,
+def wall_contact_forces(law_code, table, wall_material, other_mass, group_start, sphere, normal, overlap, wall_vel,
                         vel, omega, radius, cmass, material, xi, out_force, out_fn, out_diss, out_energy,
                         force, torque, dt, no_tension):
     """Forces of the contacts of each sphere (one group per sphere: no races) into force/torque (N, N m).
@@ -137,7 +137,7 @@ def wall_contact_forces(law, table, wall_material, other_mass, group_start, sphe
             vz = vel[i, 2] - a * w2 - wall_vel[s, 2]
             mj = material[i] if wall_material < 0 else wall_material
             m_eff = cmass[i] if other_mass == np.inf else cmass[i] * other_mass / (cmass[i] + other_mass)
-            fel, cn, kt, ct, mu, un = law(delta, m_eff, radius[i], material[i], mj, table)
+            fel, cn, kt, ct, mu, un = contact_law(law_code, delta, m_eff, radius[i], material[i], mj, table)
             fx, fy, fz, fn, dis, et = contact_response(nx, ny, nz, vx, vy, vz, delta, fel, cn, kt, ct, mu, un,
                                                        xi, s, dt, no_tension)
             out_force[s, 0] = fx
@@ -309,15 +309,15 @@ class SphereWallContact(Effect):
         if self.candidates.stale(pos, mesh, g.dem.pairs):
             self.candidates.build(pos, radius, mesh, self.bins, g.dem.pairs)
         hits = candidate_contacts(pos, radius, mesh, self.bins, self.candidates.lists)
-        law, table, no_tension = g.dem.law
+        law_code, table, no_tension = g.dem.law
         c = self.contacts
         hits = c.update(hits, mesh.n_features, g, dt)
         self.dissipated += c.released
         if len(hits.sphere) == 0:
             self.elastic = 0.0
             return
-        wall_contact_forces(law, table, self.wall_material, np.inf, group_starts(hits.sphere), hits.sphere, hits.normal,
-                            hits.overlap, hits.wall_velocity, g["velocity"], g["angular_velocity"],
+        wall_contact_forces(law_code, table, self.wall_material, np.inf, group_starts(hits.sphere), hits.sphere,
+                            hits.normal, hits.overlap, hits.wall_velocity, g["velocity"], g["angular_velocity"],
                             g["radius"], g["contact_mass"], g["material"], c.xi, c.force, c.normal_force,
                             c.dissipated_step, c.energy, g["force"], g["torque"], dt, no_tension)
         self.dissipated += float(c.dissipated_step.sum())

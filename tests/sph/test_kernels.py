@@ -67,11 +67,13 @@ print(hits, misses)
 """
 
 
-@pytest.mark.parametrize("case", ["sph_hydrostatic_box.toml", "sph_poiseuille.toml"])
+@pytest.mark.parametrize("case", ["sph_hydrostatic_box.toml", "sph_poiseuille.toml", "dem_block_incline.toml",
+                                  "dem_sand_cushion.toml"])
 def test_first_step_is_cached(case):
-    """A new process finds every SPH kernel its first step runs in numba's cache: numba's own
-    statistics count no cache miss (a compilation) in it.  The first process warms the cache
-    (it compiles if the cache is cold); the second is counted."""
+    """A new process finds every kernel its first step runs in numba's cache (the SPH pair engine's
+    generated passes, the DEM drivers with their law by code): numba's own statistics count no
+    cache miss (a compilation) in it.  The first process warms the cache (it compiles if the
+    cache is cold); the second is counted."""
     import subprocess
     import sys
     from pathlib import Path
