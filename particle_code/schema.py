@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from scene.schema import CaseError, SectionList, Text
 
-from . import probes
+from . import containment, probes
 from .dem import schema as dem
 from .sph import schema as sph
 from .walls import motion as wall_motion
@@ -39,6 +39,7 @@ def loads_interface(case: dict) -> bool:
 def check_case(case: dict, file: str | None) -> None:
     for family in (sph, dem, walls, wall_motion):
         family.check_case(case, file)
+    containment.check_case(case, file)
     names = [p["name"] for p in case["probes"]]
     walls_named = [w["name"] for w in case.get("walls") or []]
     for i, p in enumerate(case["probes"]):

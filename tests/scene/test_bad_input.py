@@ -76,11 +76,20 @@ CASES = [
     ("no_fluid_regions", [('[[fluid.regions]]\nshape = "rectangle"\nmin = [0.0, 0.0]\nmax = [0.2, 0.1]\n', "")],
      "fluid.regions"),
     ("inverted_region", [("max = [0.2, 0.1]", "max = [-0.2, 0.1]")], "fluid.regions[0].max"),
+    # geometry (particle_code/containment.py): the fluid and the probes inside the walls
+    ("fluid_past_the_container", [("max = [0.2, 0.1]", "max = [0.6, 0.1]")], "fluid.regions[0]"),
+    ("fluid_below_the_floor", [("min = [0.0, 0.0]", "min = [0.0, -0.05]")], "fluid.regions[0]"),
+    ("second_region_through_a_wall", [], "fluid.regions[1]"),  # appended below
+    ("probe_far_outside", [("point = [0.1, 0.02]", "point = [5.0, 7.0]")], "probes[0].point"),
+    ("probe_under_the_floor", [("point = [0.1, 0.02]", "point = [0.1, -0.05]")], "probes[0].point"),
+    ("gauge_outside", [], "probes[1].point"),  # appended below
 ]
 APPEND = {
     "missing_geometry_file": '\n[[walls]]\nname = "obstacle"\nshape = "file"\npath = "no_such_mesh.stl"\n',
     "duplicate_probe_name": '\n[[probes]]\nname = "p_bottom"\nkind = "max_speed"\n',
     "structure_without_coupling_partner": '\n[coupling]\ndt = 1e-3\n',
+    "second_region_through_a_wall": '\n[[fluid.regions]]\nshape = "circle"\ncenter = [0.19, 0.05]\nradius = 0.04\n',
+    "gauge_outside": '\n[[probes]]\nname = "gauge"\nkind = "water_height"\npoint = [0.3, 0.0]\n',
 }
 
 
