@@ -58,7 +58,7 @@ class SlabDecomposition:
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
         self.period = np.ascontiguousarray(fl.period)
-        skin = case["effects"].get("fluid_neighbours", {}).get("skin", 0.1)
+        skin = fl.skin
         self.skin = fl.support * skin
         layers = 2 if "particle_walls" in case["effects"] else 1
         self.width = fl.support * (1.0 + skin) + layers * fl.support

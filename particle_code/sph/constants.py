@@ -1,4 +1,8 @@
-"""Derived constants of the fluid (from ``[fluid]`` and the gravity effect), shared by the SPH effects."""
+"""Derived constants of the fluid, shared by the SPH effects: computed once per run
+(``ParticleState.fluid_constants``) from ``[fluid]`` and the parameters of the effects that
+set the fluid's state for all others (gravity, the equation of state's background
+pressure, the neighbour lists' Verlet skin), so that no effect reads another's
+parameters from the case."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,6 +29,8 @@ class Fluid:
     period: np.ndarray        # (dim,) 0 = not periodic
     periodic_origin: np.ndarray
     gravity: np.ndarray       # (dim,) m/s^2, from [effects.gravity] (zero when off)
+    background_pressure: float = 0.0   # Pa, [effects.tait_eos] background_pressure
+    skin: float = 0.1                  # Verlet skin as a fraction of the support, [effects.fluid_neighbours] skin
 
     @property
     def periodic(self) -> bool:
@@ -44,6 +50,7 @@ def gravity_of(case: dict) -> np.ndarray:
 
 def fluid_constants(case: dict) -> Fluid:
     f = case["fluid"]
+    effects = case.get("effects", {})
     dim = case["case"]["dimension"]
     kernel = KERNELS[f["kernel"]]
     h = f["spacing"] * f["smoothing_ratio"]
@@ -53,4 +60,6 @@ def fluid_constants(case: dict) -> Fluid:
     return Fluid(dim=dim, rho0=f["rest_density"], dp=f["spacing"], h=h, kernel=kernel,
                  support=kernel.support(h), c0=c0, B=f["rest_density"] * c0 * c0 / 7.0,
                  nu=f["viscosity"], mass=f["rest_density"] * f["spacing"] ** dim,
-                 period=per, periodic_origin=org, gravity=gravity_of(case))
+                 period=per, periodic_origin=org, gravity=gravity_of(case),
+                 background_pressure=float(effects.get("tait_eos", {}).get("background_pressure", 0.0)),
+                 skin=float(effects.get("fluid_neighbours", {}).get("skin", 0.1)))

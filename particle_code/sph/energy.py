@@ -107,7 +107,6 @@ class EnergyBudgetProbe:
 
     def __init__(self, spec: dict, case: dict):
         self.fl = None
-        self.background = case["effects"].get("tait_eos", {}).get("background_pressure", 0.0)
         self.meter = None
         self.e0 = None
 
@@ -115,6 +114,7 @@ class EnergyBudgetProbe:
         if state.decomposition is not None:
             raise ValueError("probe kind \"energy_budget\" runs on one particle rank (--particle-ranks 1)")
         self.fl = state.fluid_constants
+        self.background = self.fl.background_pressure
         self.meter = step.meter = FluidEnergyMeter(step.effects)
         self.components = (["kinetic", "potential", "internal", "total", "residual"]
                            + [f"work_{n}" for n in self.meter.forces] + [f"internal_{n}" for n in self.meter.density])

@@ -62,8 +62,7 @@ class TaitEOS(Effect):
     def run(self, state, t, dt):
         fl = context(state).fl
         f = state.fluid
-        tait_pressure(f["density"], f["density_rate"], dt, fl.rho0, fl.B, self.params["background_pressure"],
-                      f["pressure"])
+        tait_pressure(f["density"], f["density_rate"], dt, fl.rho0, fl.B, fl.background_pressure, f["pressure"])
 
     def max_time_step(self, state):
         fl = context(state).fl

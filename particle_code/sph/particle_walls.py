@@ -188,8 +188,7 @@ class ParticleWalls(Effect):
         b.add("density", fill=fl.rho0, unit="kg/m^3")
         b.add("pressure", unit="Pa")
         b.add("no_slip_velocity", "dim", unit="m/s")
-        bg = self.case["effects"].get("tait_eos", {}).get("background_pressure", 0.0)
-        ctx.boundary = WallParticles(b, fl, bg)
+        ctx.boundary = WallParticles(b, fl, fl.background_pressure)
         state.boundary = b
         self.moving = bool(np.any(b["velocity"] != 0.0))
 
