@@ -28,7 +28,8 @@ def time_case(path: Path, steps: int) -> tuple[int, float, float]:
     import particle_code.catalogue  # noqa: F401  (registers the effects)
     from particle_code.program import Simulation
 
-    sim = Simulation.from_file(path)
+    # each effect timed alone (fused, the pressure gradient shares one entry with the viscosity)
+    sim = Simulation.from_file(path, ["output.effect_timing=per_effect"])
     for _ in range(20):
         sim.advance()
     for name in sim.step.wall_time:
