@@ -156,3 +156,31 @@ def test_override_of_unknown_key_suggests(tmp_path):
         load_case(path, ["time.ned=1.0"])
     case = load_case(path, ["time.end=0.5", "fluid.kernel=morris_quintic"])
     assert case["time"]["end"] == 0.5 and case["fluid"]["kernel"] == "morris_quintic"
+
+
+GRAINS = [
+    ("lattice_past_the_box", ("box_max = [0.05, 0.03, 0.12]", "box_max = [0.2, 0.03, 0.12]"), "granular.lattice[0]"),
+    ("sphere_cutting_the_floor", ("[[walls]]", '[[granular.spheres]]\nposition = [0.07, 0.015, 0.003]\n'
+                                               'radius = 0.005\nmaterial = "sand"\n\n[[walls]]'),
+     "granular.spheres[0].position"),
+    ("sphere_outside_the_box", ("[[walls]]", '[[granular.spheres]]\nposition = [1.0, 1.0, 1.0]\n'
+                                             'radius = 0.005\nmaterial = "sand"\n\n[[walls]]'),
+     "granular.spheres[0].position"),
+]
+
+
+@pytest.mark.parametrize("case_id,edit,key", GRAINS, ids=[r[0] for r in GRAINS])
+def test_grains_outside_the_walls_exit_2(tmp_path, capsys, case_id, edit, key):
+    """Grains that lie outside the box of the granular-collapse case, or cut its floor, are refused."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "cases" / "dem_granular_collapse.toml").read_text()
+    assert edit[0] in text
+    path = tmp_path / f"{case_id}.toml"
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    out = tmp_path / "results"
+    with pytest.raises(SystemExit) as exit_info:
+        launcher.main([str(path), "--out", str(out)])
+    assert exit_info.value.code == 2
+    assert key in capsys.readouterr().err
+    assert not out.exists()
