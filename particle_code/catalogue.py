@@ -7,7 +7,7 @@ registers by being written there.
 import importlib
 import pkgutil
 
-from . import body_forces, prescribed_load  # noqa: F401
+from . import body_forces, frame_rotation, prescribed_load  # noqa: F401
 from . import dem, sph
 from .walls import motion  # noqa: F401
 

@@ -40,7 +40,7 @@ class ParticleState:
 
     __slots__ = ("case", "dim", "t", "steps", "fluid", "grains", "boundary", "walls", "interface",
                  "decomposition", "gravity", "fluid_constants", "sph", "wall_sph", "wall_tables",
-                 "wall_quadrant_tables", "wall_loads")
+                 "wall_quadrant_tables", "wall_loads", "overflow")
 
     def __init__(self, case: dict):
         self.case = case
@@ -65,6 +65,7 @@ class ParticleState:
         self.wall_tables = None    # sph.wall_tables: the wall-weight tables of this kernel and h/dp
         self.wall_quadrant_tables = None
         self.wall_loads = None     # walls.loads: forces on the wall vertices this step
+        self.overflow = None       # sph.overflow.OverflowLedger: the fluid that has left the tank
 
     def particle_sets(self) -> list:
         return [s for s in (self.fluid, self.grains) if s is not None]
@@ -132,6 +133,8 @@ class Simulation:
         for _, probe in self.probes:
             if hasattr(probe, "attach"):  # probes that watch the step itself (energy budget)
                 probe.attach(self.step, state)
+        # probes that report the mean over each probe interval see every step
+        self.averaging = [probe for _, probe in self.probes if hasattr(probe, "accumulate")]
         self.dt_last = 0.0
 
     @classmethod
@@ -181,6 +184,8 @@ class Simulation:
         if split is not None and split.after_step(state):
             # a new local set: lists that match it now, for what reads them before the next step (probes)
             self.step.run_phases(state, state.t + dt, dt, ("neighbours",))
+        for probe in self.averaging:
+            probe.accumulate(state, dt)
         state.t += dt
         state.steps += 1
         self.dt_last = dt
@@ -227,7 +232,8 @@ class Simulation:
         """One dataset per probe of the case, with its unit."""
         for name, probe in self.probes:
             for c in getattr(probe, "components", None) or [None]:
-                series.declare(name if c is None else f"{name}/{c}", probe.unit,
+                unit = getattr(probe, "units", {}).get(c, probe.unit)
+                series.declare(name if c is None else f"{name}/{c}", unit,
                                getattr(probe, "doc", "") + ("" if c is None else f": {c}"),
                                getattr(probe, "attrs", None))
 

@@ -45,7 +45,13 @@ def check_case(case: dict, file: str | None) -> None:
     for i, p in enumerate(case["probes"]):
         if names.index(p["name"]) != i:
             raise CaseError(file, f"probes[{i}].name", f"probe name {p['name']!r} is used twice")
-        if p["kind"] in ("wall_force", "wall_pressure_map") and p["wall"] is not None and p["wall"] not in walls_named:
+        if p["kind"] == "overflow" and "overflow" not in case["effects"]:
+            raise CaseError(file, f"probes[{i}].kind", "\"overflow\" records what effect overflow removes; "
+                                                       "the case has no [effects.overflow]")
+        if p["kind"] == "energy_budget" and "overflow" in case["effects"]:
+            raise CaseError(file, f"probes[{i}].kind", "the energy budget assumes the fluid keeps its mass; "
+                                                       "effect overflow takes fluid out of the run")
+        if p["kind"] in ("wall_force", "wall_pressure_map", "wall_pressure") and p["wall"] is not None and p["wall"] not in walls_named:
             raise CaseError(file, f"probes[{i}].wall",
                             f"unknown wall {p['wall']!r}; [[walls]] names: {', '.join(walls_named) or 'none'}")
     impacts = case["output"]["impacts"]

@@ -164,9 +164,10 @@ def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
     case["_file"] = file
     case["_dir"] = str(ctx.base_dir)
     effects.check_dependencies(case, file)
-    from .excitation import resolve_period
+    from .excitation import check_motion, resolve_period
 
     resolve_period(case, file)
+    check_motion(case, file)
     from coupling.schema import check_case as check_coupling
     from fem_code.schema import check_case as check_fem
     from particle_code.schema import check_case as check_particles

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from . import ground_records
 from .schema import Choice, File, Float, FloatOrName, Vector
 
 # Periods the code derives from the case instead of taking a number.
@@ -29,11 +30,98 @@ PARAMETERS = {
     "ramp_cycles": Float(default=0.0, min=0.0,
                          doc="sine: periods over which the amplitude rises smoothly, "
                              "A (1 - cos(pi s / (n T))) / 2; 0: full amplitude at once"),
-    "record": File(default=None, doc="whitespace table: time (s) and one acceleration column per axis, or "
-                                     "time and one column applied along direction"),
-    "direction": Vector(default=None, length="dim", doc="record of one component: the axis it acts along"),
-    "scale": Float(default=1.0, doc="record: factor to m/s^2 (0.01 for a record in gal, 9.81 in g)"),
+    "record": File(default=None, doc="one record file (scene/ground_records.py): a table of time (s) and "
+                                     "one acceleration column per axis, or one component (a table's single "
+                                     "column, a K-NET or PEER .AT2 file) applied along direction"),
+    "format": Choice(default="auto", choices=ground_records.FORMATS,
+                     doc="record files' format: table, knet (K-NET / KiK-net ASCII), at2 (PEER NGA); auto: "
+                         "from the file's first lines"),
+    "record_ew": File(default=None, doc="the east-west component (with record_ns, record_ud: one file each)"),
+    "record_ns": File(default=None, doc="the north-south component"),
+    "record_ud": File(default=None, doc="the vertical (up-down) component, on the last axis"),
+    "rotation": Float(default=0.0, unit="deg",
+                      doc="angle of the east-west axis from the model's x axis, counterclockwise seen from "
+                          "above (north-south is 90 deg further)"),
+    "direction": Vector(default=None, length="dim",
+                        doc="record of one component: the axis it acts along (a K-NET file's own "
+                            "direction, with rotation, when not given)"),
+    "scale": Float(default=1.0, doc="record: factor to m/s^2 for a table (0.01 for gal, 9.81 for g); K-NET "
+                                    "(gal) and AT2 (g) are converted from their stated unit, scale multiplies "
+                                    "on top"),
+    "baseline": Choice(default="none", choices=("none", "mean", "linear"),
+                       doc="record: remove its mean or its least-squares line before use"),
+    "band_pass": Vector(default=None, length=2, unit="Hz",
+                        doc="record: [f_low, f_high] of a zero-phase 4th-order Butterworth band-pass"),
 }
+
+COMPONENT_KEYS = {"EW": "record_ew", "NS": "record_ns", "UD": "record_ud"}
+
+
+def record_motion(params: dict, dim: int, file: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, accelerations (n, dim) m/s^2) of the case's record file(s), read, processed and
+    put on the model's axes; a bad file or combination raises CaseError naming the key."""
+    from .schema import CaseError
+
+    base = "effects.base_excitation"
+    components = {c: params[k] for c, k in COMPONENT_KEYS.items() if params[k] is not None}
+    if params["record"] is not None and components:
+        raise CaseError(file, f"{base}.record", "give one record file or the component files "
+                                                "(record_ew, record_ns, record_ud), not both")
+    if params["record"] is None and not components:
+        raise CaseError(file, f"{base}.record", "missing; kind = \"record\" needs a file (record, or record_ew / "
+                                                "record_ns / record_ud)")
+    axes = ground_records.horizontal_axes(params["rotation"], dim)
+
+    def read(key, path):
+        try:
+            record = ground_records.read_record(path, params["format"], params["scale"])
+            return record, ground_records.process(record, params["baseline"], params["band_pass"])
+        except ground_records.RecordError as err:
+            raise CaseError(file, f"{base}.{key}", str(err)) from None
+        except ValueError as err:
+            raise CaseError(file, f"{base}.band_pass", str(err)) from None
+
+    if params["record"] is not None:
+        record, a = read("record", params["record"])
+        if a.ndim == 2 and a.shape[1] == dim:
+            return record.times, a
+        if a.ndim == 2 and a.shape[1] != 1:
+            raise CaseError(file, f"{base}.record", f"expected a time column and 1 or {dim} acceleration columns, "
+                                                    f"got {a.shape[1]}")
+        a = a.reshape(-1)
+        if params["direction"] is not None:
+            d = np.asarray(params["direction"], float)
+            if not np.linalg.norm(d) > 0:
+                raise CaseError(file, f"{base}.direction", "must not be the zero vector")
+            axis = d / np.linalg.norm(d)
+        elif record.component is not None:
+            axis = axes[record.component]
+        else:
+            raise CaseError(file, f"{base}.direction",
+                            "missing; a record of one acceleration column needs the axis it acts along")
+        return record.times, a[:, None] * axis[None, :]
+    parts = []
+    for component, path in components.items():
+        key = COMPONENT_KEYS[component]
+        record, a = read(key, path)
+        if a.ndim == 2:
+            if a.shape[1] != 1:
+                raise CaseError(file, f"{base}.{key}", f"a component file holds one acceleration column, "
+                                                       f"got {a.shape[1]}")
+            a = a.reshape(-1)
+        if record.component is not None and record.component != component:
+            raise CaseError(file, f"{base}.{key}", f"{path} is the {record.component} component "
+                                                   f"(its header says so), not {component}")
+        parts.append((key, record, a, axes[component]))
+    key0, first = parts[0][0], parts[0][1]
+    for key, record, _, _ in parts[1:]:
+        if abs(record.dt - first.dt) > 1e-9 * first.dt:
+            raise CaseError(file, f"{base}.{key}", f"sampled every {record.dt:g} s, {key0} every {first.dt:g} s; "
+                                                   "the components must share their sampling")
+    n = min(len(a) for _, _, a, _ in parts)
+    values = sum(a[:n, None] * axis[None, :] for _, _, a, axis in parts)
+    return first.times[:n], values
+
 
 
 class GroundMotion:
@@ -57,29 +145,7 @@ class GroundMotion:
             self.duration = math.inf if params["cycles"] is None else params["cycles"] * self.period
             self.ramp = params["ramp_cycles"] * self.period
         else:
-            if params["record"] is None:
-                raise CaseError(file, "effects.base_excitation.record", "missing; kind = \"record\" needs a file")
-            try:
-                table = np.loadtxt(params["record"], ndmin=2)
-            except ValueError as err:
-                raise CaseError(file, "effects.base_excitation.record", f"unreadable: {err}") from None
-            key = "effects.base_excitation.record"
-            if table.shape[1] not in (2, dim + 1) or table.shape[0] < 2:
-                raise CaseError(file, key, f"expected a time column and 1 or {dim} acceleration columns, "
-                                f"got a table of shape {table.shape}")
-            if np.any(np.diff(table[:, 0]) <= 0) or not np.all(np.isfinite(table)):
-                bad = int(np.argmax(~np.isfinite(table).all(axis=1) | np.r_[False, np.diff(table[:, 0]) <= 0]))
-                raise CaseError(file, key, f"times must increase and values be finite; data row {bad + 1} is not")
-            values = table[:, 1:] * params["scale"]
-            if table.shape[1] == 2:
-                if params["direction"] is None:
-                    raise CaseError(file, "effects.base_excitation.direction",
-                                    "missing; a record of one acceleration column needs the axis it acts along")
-                d = np.asarray(params["direction"], float)
-                if not np.linalg.norm(d) > 0:
-                    raise CaseError(file, "effects.base_excitation.direction", "must not be the zero vector")
-                values = values * (d / np.linalg.norm(d))[None, :]
-            self.times, self.values = table[:, 0], values
+            self.times, self.values = record_motion(params, dim, file)
 
     def __call__(self, t: float) -> np.ndarray:
         s = t - self.start
@@ -93,6 +159,13 @@ class GroundMotion:
         if s > self.times[-1]:
             return np.zeros(self.dim)
         return np.array([np.interp(s, self.times, self.values[:, k]) for k in range(self.dim)])
+
+
+def check_motion(case: dict, file: str | None) -> None:
+    """Read the case's base excitation once, so that a bad record is refused before a run starts."""
+    params = case["effects"].get("base_excitation")
+    if params is not None:
+        GroundMotion(params, case["case"]["dimension"], file)
 
 
 def resolve_period(case: dict, file: str | None) -> None:

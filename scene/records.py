@@ -89,10 +89,16 @@ class ParticleSnapshots:
                         a = np.column_stack([a, np.zeros(len(a))])  # ParaView wants 3-vectors
                     g.create_dataset(name, data=a)
                     fields[name] = (a.shape, str(a.dtype), pset.units.get(name, ""))
-                if "connectivity" not in f[pset.kind]:
-                    f[pset.kind].create_dataset("connectivity", data=np.arange(pset.count, dtype=np.int64))
+                name = self.connectivity(pset.kind, pset.count)
+                if name not in f[pset.kind]:   # a set that loses particles (overflow) gets one per count
+                    f[pset.kind].create_dataset(name, data=np.arange(pset.count, dtype=np.int64))
                 self.index.setdefault(pset.kind, []).append((step, t, pset.count, fields))
         self._write_xdmf()
+
+    def connectivity(self, kind: str, count: int) -> str:
+        """Name of the vertex list of ``count`` particles: the first count's is "connectivity"."""
+        first = self.index[kind][0][2] if self.index.get(kind) else count
+        return "connectivity" if count == first else f"connectivity_{count}"
 
     def _write_xdmf(self) -> None:
         h5name = self.h5_path.name
@@ -106,7 +112,7 @@ class ParticleSnapshots:
                 topo = ET.SubElement(grid, "Topology", TopologyType="Polyvertex", NumberOfElements=str(n))
                 item = ET.SubElement(topo, "DataItem", DataType="Int", Precision="8", Format="HDF",
                                      Dimensions=f"{n} 1")
-                item.text = f"{h5name}:/{kind}/connectivity"
+                item.text = f"{h5name}:/{kind}/{self.connectivity(kind, n)}"
                 geo = ET.SubElement(grid, "Geometry", GeometryType="XYZ")
                 item = ET.SubElement(geo, "DataItem", DataType="Float", Precision="8", Format="HDF",
                                      Dimensions=f"{n} 3")

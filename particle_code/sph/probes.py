@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from .energy import EnergyBudgetProbe
+from .overflow import OverflowProbe
 from .kernels import shape_w
 from .pair_engine import PairTerm, sum_pairs
 from .pairs import kernel_args
@@ -239,4 +240,5 @@ PROBE_KINDS = {
     "energy_budget": EnergyBudgetProbe,
     "particles_outside": ParticlesOutsideProbe,
     "density_range": DensityRangeProbe,
+    "overflow": OverflowProbe,
 }

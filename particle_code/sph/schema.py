@@ -59,6 +59,7 @@ PROBES = {
     "energy_budget": {},
     "particles_outside": {},
     "density_range": {},
+    "overflow": {},
 }
 
 

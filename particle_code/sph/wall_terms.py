@@ -111,8 +111,9 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
 
     The first term is the mirror at the particle's own pressure; the second and
     third the hydrostatic rise of the mirror pressure with depth behind the wall,
-    p_j = p_a + rho_a b.(x_j - x_a) for the body acceleration b (gravity minus the
-    base acceleration; Adami et al. 2012 eq. 27 use the same idea for wall
+    p_j = p_a + rho_a b.(x_j - x_a) for the body acceleration b_a of each particle
+    (``body`` (N, dim): gravity minus the base acceleration, plus a turning tank's
+    inertial terms; Adami et al. 2012 eq. 27 use the same idea for wall
     particles): -(1/rho_a) int_Omega (p_j - p_a) grad W dV = M b with the moment
     tensor M = int_Omega (W'/r) s s dV (s = x_j - x_a) of the flat tables.  With
     ``body`` = 0 only the first term is left.  Near a right-angle concave crease
@@ -138,10 +139,10 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
                 mt -= Zs[i, k] - flat_weight(dist[i, k] / h, q0, dq, ztab)
             bn = 0.0
             for d in range(dim):
-                bn += body[d] * normal[i, k, d]
+                bn += body[i, d] * normal[i, k, d]
             for d in range(dim):
                 nd = normal[i, k, d]
-                a = s * Gs[i, k] * nd + mn * bn * nd + mt * (body[d] - bn * nd)
+                a = s * Gs[i, k] * nd + mn * bn * nd + mt * (body[i, d] - bn * nd)
                 acc[i, d] += a
                 force[i, k, d] += mass[i] * a
         if not overlap:
@@ -153,8 +154,8 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
                 b2 = 0.0
                 for d in range(dim):
                     dot += normal[i, k, d] * normal[i, l, d]
-                    b1 += body[d] * normal[i, k, d]
-                    b2 += body[d] * normal[i, l, d]
+                    b1 += body[i, d] * normal[i, k, d]
+                    b2 += body[i, d] * normal[i, l, d]
                 if abs(dot) > 0.1:
                     continue
                 m11, m22, m12, mtq = quadrant_moments(dist[i, k] / h, dist[i, l] / h, oq0, odq, om11, om12, omtt,
@@ -163,7 +164,7 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
                     n1 = normal[i, k, d]
                     n2 = normal[i, l, d]
                     a = -((m11 * b1 + m12 * b2) * n1 + (m12 * b1 + m22 * b2) * n2
-                          + mtq * (body[d] - b1 * n1 - b2 * n2))
+                          + mtq * (body[i, d] - b1 * n1 - b2 * n2))
                     acc[i, d] += a
                     force[i, k, d] += 0.5 * mass[i] * a
                     force[i, l, d] += 0.5 * mass[i] * a

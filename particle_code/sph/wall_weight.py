@@ -133,10 +133,26 @@ def body_acceleration(fl, motion, t) -> np.ndarray:
     return b
 
 
+def body_accelerations(state, motion, rotation, t) -> np.ndarray:
+    """(N, dim) b_a = g - a_g(t) plus, in a turning tank (``frame_rotation``), its inertial
+    accelerations at each particle (m/s^2)."""
+    f, fl = state.fluid, context(state).fl
+    body = np.empty((f.count, fl.dim))
+    body[:] = body_acceleration(fl, motion, t)
+    if rotation is not None:
+        from ..frame_rotation import frame_accelerations
+
+        frame_accelerations(rotation, np.asarray(fl.gravity, float), f["position"], f["velocity"], t, body)
+    return body
+
+
 def _mirror_kernel(state, p, body, curved_tangent, acc):
-    """``wall_pressure_acceleration`` on this step's sheets; returns the per-sheet forces (N)."""
+    """``wall_pressure_acceleration`` on this step's sheets; returns the per-sheet forces (N).
+    ``body`` (m/s^2): one vector for every particle, or (N, dim) one each."""
     wc = sheets(state)
     f = state.fluid
+    if body.ndim == 1:
+        body = np.ascontiguousarray(np.broadcast_to(body, (f.count, f.dim)))
     fl = context(state).fl
     T = state.wall_tables
     dist, normal, _, _ = _views(f, f.dim)
@@ -192,11 +208,19 @@ class WallPressure(Effect):
 
     def __init__(self, params, case):
         super().__init__(params, case)
-        self.motion = base_motion(case) if params["mirror"] == "hydrostatic" else None
+        hydrostatic = params["mirror"] == "hydrostatic"
+        self.motion = base_motion(case) if hydrostatic else None
+        if hydrostatic:
+            from ..frame_rotation import tank_rotation
+
+            self.rotation = tank_rotation(case)
 
     def run(self, state, t, dt):
         fl = context(state).fl
-        body = np.zeros(fl.dim) if self.params["mirror"] == "particle" else body_acceleration(fl, self.motion, t)
+        if self.params["mirror"] == "particle":
+            body = np.zeros(fl.dim)
+        else:
+            body = body_accelerations(state, self.motion, self.rotation, t)
         mirror_pressure(state, body, self.params["curved_tangent"], state.fluid["acceleration"])
 
 

@@ -14,7 +14,8 @@ RECORD = CASES / "roof_impact_tank_record.toml"
 
 def _params(record, **kw):
     p = {"kind": "record", "amplitude": None, "period": None, "start": 0.5, "cycles": None, "ramp_cycles": 0.0,
-         "record": str(record), "direction": None, "scale": 1.0}
+         "record": str(record), "direction": None, "scale": 1.0, "format": "auto", "record_ew": None,
+         "record_ns": None, "record_ud": None, "rotation": 0.0, "baseline": "none", "band_pass": None}
     p.update(kw)
     return p
 
@@ -30,9 +31,9 @@ def test_one_column_record_acts_along_its_direction_scaled(tmp_path):
 
 
 @pytest.mark.parametrize("rows, key, says", [
-    ([[0.0, 1.0], [0.0, 2.0]], "effects.base_excitation.record", "data row 2"),          # time does not advance
-    ([[0.0, 1.0], [1.0, float("nan")]], "effects.base_excitation.record", "data row 2"),
-    ([[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]], "effects.base_excitation.record", "shape (2, 3)"),
+    ([[0.0, 1.0], [0.0, 2.0]], "effects.base_excitation.record", "line 2"),          # time does not advance
+    ([[0.0, 1.0], [1.0, float("nan")]], "effects.base_excitation.record", "line 2"),
+    ([[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]], "effects.base_excitation.record", "got 2"),
     ([[0.0, 1.0], [1.0, 2.0]], "effects.base_excitation.direction", "missing"),
 ])
 def test_bad_records_name_the_key(tmp_path, rows, key, says):
