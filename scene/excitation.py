@@ -123,7 +123,6 @@ def record_motion(params: dict, dim: int, file: str | None) -> tuple[np.ndarray,
     return first.times[:n], values
 
 
-
 class GroundMotion:
     """a_g(t) in m/s^2, a vector of length ``dim``; zero before ``start``."""
 

@@ -5,6 +5,7 @@ run of ``cases/spheric_dam_break.toml``, the errors against them:
 
 - P1 (box front face, 2.1 cm above the floor): time (s) and value (Pa) of the first impact's
   peak, against the measured 11.2 kPa at 0.415 s; targets 0.02 s and 25 %;
+- P1's arrival (the first sample above 2 kPa) against the measured 0.395 s, reported (no target);
 - H2 (x = 0.992 m) and H4 (x = 2.638 m, in the reservoir): RMS difference (m) over 0-2 s,
   the computed series interpolated to the measurement's times; target 0.05 m.
 """
@@ -19,6 +20,7 @@ COLUMNS = ("t",) + tuple(f"P{k}" for k in range(1, 9)) + tuple(f"H{k}" for k in 
 UNITS = {"P": "Pa", "H": "m"}
 FIRST_IMPACT = (0.3, 0.8)      # s: the window in which the front first hits the box
 RMS_WINDOW = (0.0, 2.0)        # s
+ARRIVAL_PA = 2000.0            # Pa: the front's arrival at P1, well above the noise floor (50-90 Pa)
 TARGETS = {"P1_peak_time_error_s": 0.02, "P1_peak_relative_error": 0.25,
            "H2_rms_m": 0.05, "H4_rms_m": 0.05}
 
@@ -38,6 +40,12 @@ def first_peak(t: np.ndarray, p: np.ndarray, window=FIRST_IMPACT) -> tuple[float
     return float(t[k]), float(p[k])
 
 
+def arrival(t: np.ndarray, p: np.ndarray, level: float = ARRIVAL_PA) -> float:
+    """First time (s) ``p`` exceeds ``level`` (Pa): when the front reaches the transducer."""
+    above = np.flatnonzero(p > level)
+    return float(t[above[0]]) if above.size else float("nan")
+
+
 def rms_difference(t: np.ndarray, h: np.ndarray, t_ref: np.ndarray, h_ref: np.ndarray, window=RMS_WINDOW) -> float:
     """RMS of (computed - measured) over the measurement's samples within ``window``; the computed
     series is interpolated linearly to those times (it must cover the window)."""
@@ -55,7 +63,8 @@ def errors(series: dict[str, np.ndarray], measured: dict[str, np.ndarray] | None
     t_sim, p_sim = first_peak(t, series["P1"])
     t_exp, p_exp = first_peak(m["t"], m["P1"])
     out = {"P1_peak_time_s": t_sim, "P1_peak_Pa": p_sim,
-           "P1_peak_time_error_s": t_sim - t_exp, "P1_peak_relative_error": p_sim / p_exp - 1.0}
+           "P1_peak_time_error_s": t_sim - t_exp, "P1_peak_relative_error": p_sim / p_exp - 1.0,
+           "P1_arrival_error_s": arrival(t, series["P1"]) - arrival(m["t"], m["P1"])}
     if t[-1] >= RMS_WINDOW[1] - 0.01:
         for gauge in ("H2", "H4"):
             out[f"{gauge}_rms_m"] = rms_difference(t, series[gauge], m["t"], m[gauge])

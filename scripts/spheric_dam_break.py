@@ -1,7 +1,7 @@
 """SPHERIC Test 2 (Kleefsman et al. 2005): the 3D dam break against the box, computed against measured.
 
     source scripts/_venv.sh
-    python scripts/spheric_dam_break.py [--spacing 0.04 0.03 0.02] [--end 6.0] [--out results/spheric_dam_break]
+    python scripts/spheric_dam_break.py [--spacing 0.04 0.03 0.02] [--end 6.0 [...]] [--out results/spheric_dam_break]
                                         [--timeout SECONDS]
 
 Runs ``cases/spheric_dam_break.toml`` through ``scripts/run`` once per fluid spacing
@@ -41,7 +41,7 @@ CASE = ROOT / "cases" / "spheric_dam_break.toml"
 RUN = ROOT / "scripts" / "run"
 PLOTTED = ("P1", "P3", "P5", "P7", "H1", "H2", "H3", "H4")
 COLUMNS = ["spacing_m", "status", "fluid_particles", "wall_cells", "steps", "t_end_s", "wall_time_s",
-           "us_per_particle_step", "P1_peak_time_s", "P1_peak_time_error_s", "P1_peak_Pa",
+           "us_per_particle_step", "P1_arrival_error_s", "P1_peak_time_s", "P1_peak_time_error_s", "P1_peak_Pa",
            "P1_peak_relative_error", "H2_rms_m", "H4_rms_m", "targets_met", "max_particles_outside",
            "density_min", "density_max"]
 
@@ -175,15 +175,19 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--spacing", type=float, nargs="+", default=[0.04, 0.03, 0.02], metavar="M",
                    help="fluid spacings (m), one run each")
-    p.add_argument("--end", type=float, default=6.0, help="simulated time (s) of each run")
+    p.add_argument("--end", type=float, nargs="+", default=[6.0], metavar="S",
+                   help="simulated time (s): one for every run, or one per spacing (in the order given)")
     p.add_argument("--out", type=Path, default=ROOT / "results" / "spheric_dam_break")
     p.add_argument("--timeout", type=float, default=None, help="end a run after this many seconds")
     args = p.parse_args(argv)
-    if args.end < spheric.FIRST_IMPACT[1]:
-        p.error(f"--end must reach the first impact on the box ({spheric.FIRST_IMPACT[1]} s); got {args.end:g}")
+    if len(args.end) not in (1, len(args.spacing)):
+        p.error(f"--end takes one time or one per spacing ({len(args.spacing)}); got {len(args.end)}")
+    ends = dict(zip(args.spacing, args.end * len(args.spacing) if len(args.end) == 1 else args.end))
+    if min(ends.values()) < spheric.FIRST_IMPACT[1]:
+        p.error(f"--end must reach the first impact on the box ({spheric.FIRST_IMPACT[1]} s); got {min(ends.values()):g}")
     args.out.mkdir(parents=True, exist_ok=True)
     spacings = sorted(args.spacing, reverse=True)
-    ok = [run(dp, args.end, args.out, args.timeout) for dp in spacings]
+    ok = [run(dp, ends[dp], args.out, args.timeout) for dp in spacings]
     measured = spheric.experiment()
     rows = [row(dp, folder_of(args.out, dp), measured) for dp in spacings]
     print(write_table(rows, args.out))

@@ -64,11 +64,14 @@ class PressureProbe(_Probe):
 
 
 class WaterHeightProbe(_Probe):
-    """Water height (m) above the gauge foot ``point``: the highest level z along the
-    gauge where the kernel sum sum_b W(x - x_b) V_b is at least 1/2 (half-filled support),
-    searched in steps of dp/4 (as DualSPHysics's gauges do) and located between the
-    two steps that bracket 1/2 by linear interpolation (without it the height moves
-    in steps of dp/4, which made small sloshing amplitudes unmeasurable)."""
+    """Water height (m) above the gauge foot ``point``: the top of the water standing on the
+    foot, the first level z up the gauge, above the first level where the kernel sum
+    sum_b W(x - x_b) V_b reaches 1/2 (half-filled support), at which it falls below 1/2 again;
+    searched in steps of dp/4 (as DualSPHysics's gauges do) and located between the two
+    steps that bracket 1/2 by linear interpolation (without it the height moves in steps
+    of dp/4, which made small sloshing amplitudes unmeasurable).  A jet or splash that
+    crosses the gauge above the water does not count (the highest wet level read a jet
+    flying to the roof of the SPHERIC tank as 1 m of water)."""
 
     unit = "m"
     doc = "free-surface height above the gauge foot"
@@ -96,8 +99,8 @@ class WaterHeightProbe(_Probe):
 @njit(cache=True)
 def _gauge_level(x, vol, point, zs, code, wscale, inv_h):
     dim = x.shape[1]
-    best = point[dim - 1]
     prev = 0.0
+    wet = False
     for m in range(zs.shape[0]):
         s = 0.0
         for j in range(x.shape[0]):
@@ -105,12 +108,11 @@ def _gauge_level(x, vol, point, zs, code, wscale, inv_h):
             for k in range(dim - 1):
                 r2 += (x[j, k] - point[k]) ** 2
             s += wscale * shape_w(code, r2 ** 0.5 * inv_h) * vol[j]
-        if m > 0 and prev >= 0.5 > s:
-            best = zs[m - 1] + (zs[m] - zs[m - 1]) * (prev - 0.5) / (prev - s)
-        elif s >= 0.5:
-            best = zs[m]
+        if wet and s < 0.5:
+            return zs[m - 1] + (zs[m] - zs[m - 1]) * (prev - 0.5) / (prev - s)
+        wet = wet or s >= 0.5
         prev = s
-    return best
+    return zs[zs.shape[0] - 1] if wet else point[dim - 1]
 
 
 def wall_vertices_in(walls, region: str | None, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

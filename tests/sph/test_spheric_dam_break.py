@@ -8,7 +8,7 @@
 - Default run (dp = 0.05 m, 5,280 particles, to 0.8 s: past the first impact on the box):
   no particle leaves the tank, the density stays within 10 % of rest, the front reaches the
   box.  ``-m slow``: dp = 0.04 m to 6 s against the VALIDATION.md targets (a strict xfail:
-  measured, one of four met).
+  measured, two of four met).
 """
 from __future__ import annotations
 
@@ -93,14 +93,16 @@ def test_coarse_dam_break_stays_in_the_tank_and_hits_the_box(tmp_path):
     assert errs["P1_peak_Pa"] > 1000.0            # the front reached the box
 
 
-MEASURED = {0.04: "P1 peak 87.9 kPa at 0.508 s (+0.093 s, +682 %), H2 RMS 0.082 m, H4 RMS 0.014 m (met)"}
+MEASURED = {0.04: "P1 peak 39.3 kPa at 0.457 s (+0.042 s, +250 %; the front arrives 0.057 s late); H2 RMS "
+                  "0.040 m and H4 RMS 0.014 m (met)"}
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=f"measured at dp = 0.04 m: {MEASURED[0.04]}. The front runs late (at the "
-                                       "gauge x = 1.488 m 0.27 s against 0.19 s measured, at dp 0.04 and 0.03 m alike) "
-                                       "and the first impact on the box rings at the weakly compressible water-hammer "
-                                       "scale rho0 c0 v (~100 kPa at c0 = 32.85 m/s), not the measured 11 kPa")
+@pytest.mark.xfail(strict=True, reason=f"measured at dp = 0.04 m: {MEASURED[0.04]}. At dp = 0.03 m (to 2 s) H2 "
+                                       "(0.029 m) and H4 (0.007 m) are met, the front is 0.040 s late and P1 peaks at "
+                                       "39.9 kPa: the first impact rings at the weakly compressible water-hammer "
+                                       "scale rho0 c0 v (~100 kPa at c0 = 32.85 m/s) for ~0.1 s before it settles on "
+                                       "the measured 3-5 kPa, so the peak is the spike's, not the measured 11 kPa")
 def test_dam_break_against_the_experiment(tmp_path):
     out = tmp_path / "run"
     sets = [a for item in spheric_study.overrides(0.04, 6.0) for a in ("--set", item)]
