@@ -167,8 +167,12 @@ class WallPressure(WallPressureMap):
                              "or refine the wall's spacing")
         self.vertices = mine[keep]
         self.weight = (1.0 - (distance[keep] / self.radius) ** 2) ** 2
-        # only the cells around the disc are needed for its vertices' areas and normals
-        self.cells = walls.cells[np.any(np.isin(walls.cells, self.vertices), axis=1)]
+        # each step needs the areas and normals of the disc's vertices only: the cells around the
+        # disc, renumbered over their own vertices (every step and probe, not the whole mesh)
+        cells = walls.cells[np.any(np.isin(walls.cells, self.vertices), axis=1)]
+        self.local_vertices = np.unique(cells)
+        self.local_cells = np.searchsorted(self.local_vertices, cells)
+        self.local_index = np.searchsorted(self.local_vertices, self.vertices)
         self.shape = ()
         self.attrs = {"vertex_position_m": walls.vertices[self.vertices], "vertex_weight": self.weight,
                       "averaging_area_m2": float(np.sum(self.weight * area[self.vertices]))}
@@ -178,9 +182,10 @@ class WallPressure(WallPressureMap):
         loads = getattr(state, "wall_loads", None)
         if loads is None or (split is not None and split.rank != 0):
             return 0.0
-        area, normal = vertex_areas_normals(state.walls.vertices, self.cells)
-        k, w = self.vertices, self.weight
-        return float(-np.sum(w * np.einsum("ij,ij->i", loads.force[k], normal[k])) / np.sum(w * area[k]))
+        area, normal = vertex_areas_normals(state.walls.vertices[self.local_vertices], self.local_cells)
+        k, w = self.local_index, self.weight
+        force = loads.force[self.vertices]
+        return float(-np.sum(w * np.einsum("ij,ij->i", force, normal[k])) / np.sum(w * area[k]))
 
     def accumulate(self, state, dt: float) -> None:
         if self.average:
