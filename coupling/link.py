@@ -11,8 +11,10 @@ Protocol (sequential-staggered, two-way weak coupling; DESIGN.md):
    both sides that says what differs.
 3. Every coupling step n the particle side sends ``FORCES`` (the vertex forces
    averaged over its sub-steps, so the impulse is exact), the structure answers
-   ``MOTION`` (vertex displacements and velocities).  Each message is a header
-   (kind, step, time, payload length) and a float64 payload of a size fixed at
+   ``MOTION`` (vertex displacements and velocities: step done) or, in an
+   implicit step that has not converged, ``ITERATE`` (the next iterate of the
+   motion: run step n again with it).  Each message is a header (kind, step,
+   time, payload length, iteration) and a float64 payload of a size fixed at
    the handshake, sent with the upper-case buffer calls.  ``STOP`` ends the run.
 4. Every blocking receive has a watchdog: a partner silent for
    ``receive_timeout`` seconds is taken as dead and the job is aborted.
@@ -25,10 +27,10 @@ import time
 
 import numpy as np
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 PROGRAMS = ("particle", "fem")
-FORCES, MOTION, STOP, CHECKPOINT = 1, 2, 3, 4
-KIND_NAMES = {FORCES: "FORCES", MOTION: "MOTION", STOP: "STOP", CHECKPOINT: "CHECKPOINT"}
+FORCES, MOTION, STOP, CHECKPOINT, ITERATE = 1, 2, 3, 4, 5
+KIND_NAMES = {FORCES: "FORCES", MOTION: "MOTION", STOP: "STOP", CHECKPOINT: "CHECKPOINT", ITERATE: "ITERATE"}
 TAG_HEADER, TAG_PAYLOAD, TAG_HANDSHAKE = 11, 12, 13
 
 
@@ -51,7 +53,7 @@ class Link:
         self.timeout = timeout
         self.startup_timeout = startup_timeout  # handshake: the partner may still be building its model
         self.partner = "fem" if program == "particle" else "particle"
-        self.header = np.zeros(4)
+        self.header = np.zeros(5)
         self.payload_size: dict[int, int] = {}  # values per message kind, fixed at the handshake
 
     @property
@@ -121,7 +123,7 @@ class Link:
         return a.reshape((-1,) + tuple(shape_tail))
 
     # -- step messages ---------------------------------------------------------
-    def send(self, kind: int, step: int, t: float, payload: np.ndarray | None = None) -> None:
+    def send(self, kind: int, step: int, t: float, payload: np.ndarray | None = None, iteration: int = 0) -> None:
         size = self.payload_size.get(kind, 0)
         data = np.zeros(size) if payload is None else np.ascontiguousarray(payload, np.float64).ravel()
         if data.size != size:
@@ -130,22 +132,27 @@ class Link:
         if not np.all(np.isfinite(data)):
             raise CouplingError(f"{self.program} side, coupling step {step}, t = {t:.6g} s: "
                                 f"non-finite values in {KIND_NAMES[kind]} (the {self.program} solution blew up)")
-        self.inter.Send(np.array([kind, step, t, data.size], dtype=np.float64), dest=0, tag=TAG_HEADER)
+        self.inter.Send(np.array([kind, step, t, data.size, iteration], dtype=np.float64), dest=0, tag=TAG_HEADER)
         self.inter.Send(data, dest=0, tag=TAG_PAYLOAD)
 
-    def receive(self, expect: int, step: int, t: float, out: np.ndarray, timeout: float | None = None) -> int:
-        """Receive a message of kind ``expect`` for ``step`` at time ``t`` into ``out``; return its kind.
+    def receive(self, expect, step: int, t: float, out: np.ndarray, timeout: float | None = None,
+                iteration: int | None = None) -> int:
+        """Receive a message of kind ``expect`` (a kind or a tuple of kinds of the same payload
+        size) for ``step`` at time ``t`` into ``out``; return its kind.
 
         A ``STOP`` is returned as such (the partner ended cleanly); anything else
         that does not match is an error, never a silent skip.  ``timeout`` (s)
-        replaces the link's watchdog limit for this message.
+        replaces the link's watchdog limit for this message; ``iteration``, if
+        given, must be the message's iteration of the step.
         """
-        if not (out.flags.c_contiguous and out.dtype == np.float64 and out.size == self.payload_size[expect]):
+        kinds = expect if isinstance(expect, tuple) else (expect,)
+        what = "/".join(KIND_NAMES[k] for k in kinds)
+        if not (out.flags.c_contiguous and out.dtype == np.float64 and out.size == self.payload_size[kinds[0]]):
             raise ValueError("receive buffer must be contiguous float64 of the handshake's payload size")
         header = self.inter.Irecv(self.header, source=0, tag=TAG_HEADER)
         payload = self.inter.Irecv(out.reshape(-1), source=0, tag=TAG_PAYLOAD)
-        self._wait(header, KIND_NAMES[expect], step, others=(payload,), timeout=timeout)
-        kind, their_step, their_t, n = self.header
+        self._wait(header, what, step, others=(payload,), timeout=timeout)
+        kind, their_step, their_t, n, their_iteration = self.header
         if int(kind) == STOP or int(n) != out.size:
             payload.Cancel()
             payload.Wait()
@@ -153,14 +160,17 @@ class Link:
                 return STOP
             raise CouplingError(f"{self.program} side, coupling step {step}: {KIND_NAMES.get(int(kind), kind)} "
                                 f"carries {int(n)} values, expected {out.size}")
-        self._wait(payload, KIND_NAMES[expect], step, patient=False)
-        if int(kind) != expect or int(their_step) != step or abs(their_t - t) > 1e-9 * max(1.0, abs(t)):
+        self._wait(payload, what, step, patient=False)
+        if (int(kind) not in kinds or int(their_step) != step or abs(their_t - t) > 1e-9 * max(1.0, abs(t))
+                or (iteration is not None and int(their_iteration) != iteration)):
+            expected = "" if iteration is None else f", iteration {iteration}"
             raise CouplingError(
-                f"{self.program} side: expected {KIND_NAMES[expect]} of step {step} at t = {t:.9g} s, got "
-                f"{KIND_NAMES.get(int(kind), kind)} of step {int(their_step)} at t = {their_t:.9g} s")
+                f"{self.program} side: expected {what} of step {step}{expected} at t = {t:.9g} s, got "
+                f"{KIND_NAMES.get(int(kind), kind)} of step {int(their_step)}, iteration {int(their_iteration)} "
+                f"at t = {their_t:.9g} s")
         if not np.all(np.isfinite(out)):
             raise CouplingError(f"{self.program} side, coupling step {step}: non-finite values received in "
-                                f"{KIND_NAMES[expect]} from the {self.partner} program")
+                                f"{KIND_NAMES[int(kind)]} from the {self.partner} program")
         return int(kind)
 
 
@@ -183,11 +193,12 @@ def connect(program: str, timeout: float, startup_timeout: float | None = None) 
     return Link(program, local, inter, timeout, startup_timeout or timeout)
 
 
-def abort(message: str, code: int = 1) -> None:
-    """End every rank of the job (both programs) with a message on stderr."""
+def abort(message: str, code: int = 1, detail: str = "") -> None:
+    """End every rank of the job (both programs) with a message (then ``detail``) on stderr."""
     import sys
 
-    print(f"error: {message}", file=sys.stderr, flush=True)
+    sys.stderr.write(f"error: {message}\n{detail}")
+    sys.stderr.flush()
     try:
         from mpi4py import MPI
 

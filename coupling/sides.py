@@ -1,14 +1,18 @@
-"""The two sides of the sequential-staggered coupling loop.
+"""The two programs' coupled loops, each through its participant (coupling/participant.py).
 
 Coupling step n covers [t_n, t_{n+1}], t_n = n dt_c:
 
 - particle side: advance the particles over the step in sub-steps (walls where
-  the structure last put them), summing the impulse of the interface loads; send
-  FORCES(n) = impulse / elapsed time, so the impulse handed to the structure is
-  exact;
-- structure side: advance one Newmark step to t_{n+1} under those forces; send
-  MOTION(n) = vertex displacements and velocities at t_{n+1};
-- particle side: move the patches; next step.
+  the structure's motion puts them), summing the impulse of the interface loads;
+  write the vertex forces = impulse / elapsed time, so the impulse handed to the
+  structure is exact;
+- structure side: advance one Newmark step to t_{n+1} under those forces; write
+  the vertex displacements and velocities at t_{n+1}.
+
+Sequential-staggered: one pass, the particles use the motion at t_n.  Implicit:
+the participant says when to save the state (first pass) and when to restore it
+(a repeated pass, with the next iterate of the motion); only the completed
+step is sampled, written and checkpointed.
 
 After the last step the particle side sends STOP.  With P particle ranks, each
 rank owns a contiguous block of interface triangles; the leader gathers the
@@ -22,7 +26,8 @@ write ``checkpoint/particle.h5`` and ``checkpoint/fem.npz`` at the same step;
 from the same step) and the continued run equals an uninterrupted one.
 
 Fault drills: the environment variable ``SLAMSIM_INJECT_FAULT=SIDE:KIND:STEP``
-(SIDE ``particle`` or ``fem``, KIND ``exception`` or ``nan``) makes that side
+(SIDE ``particle`` or ``fem``, KIND ``exception``, ``nan`` or, particle side, ``density``: a
+fluid particle's density set negative) makes that side
 fail on purpose at that coupling step, so that tests can show every fault ends
 the whole job with a clear message.
 """
@@ -37,9 +42,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
+from scene.records import Heartbeat, ParticleSnapshots, Progress, TimeSeries, VERSION, h5_datasets, write_fragment
 
-from .link import FORCES, MOTION, PROTOCOL_VERSION, STOP, CouplingError, abort, connect, coupling_hash
+from .link import PROTOCOL_VERSION, CouplingError, abort, coupling_hash
+from .participant import Participant
 
 
 def handshake_info(case: dict, restart_step: int) -> dict:
@@ -54,7 +60,7 @@ def coupling_steps(case: dict) -> int:
     return max(1, int(round(n)) if abs(n - round(n)) < 1e-9 * n else int(math.ceil(n)))
 
 
-def _injected_fault(program: str, step: int, data: np.ndarray) -> None:
+def _injected_fault(program: str, step: int, data: np.ndarray, state=None) -> None:
     spec = os.environ.get("SLAMSIM_INJECT_FAULT", "")
     if not spec:
         return
@@ -62,6 +68,9 @@ def _injected_fault(program: str, step: int, data: np.ndarray) -> None:
     if side == program and int(at) == step:
         if kind == "exception":
             raise RuntimeError(f"fault injected on purpose (SLAMSIM_INJECT_FAULT={spec})")
+        if kind == "density":  # an impossible value mid-run: the program's own checks must find it
+            state.fluid["density"][0] = -state.fluid_constants.rho0
+            return
         data[...] = np.nan
 
 
@@ -69,28 +78,13 @@ def _fail(program: str, out_dir: Path, summary: dict, err: BaseException) -> Non
     message = str(err) if isinstance(err, CouplingError) else f"{program} side: {type(err).__name__}: {err}"
     summary.update(status="failed", error=message)
     write_fragment(out_dir, program, summary)
-    traceback.print_exc()
-    abort(message)
-
-
-def _first_timeout(case: dict, step: int, first: int) -> float | None:
-    """The watchdog limit of a step's receive: longer for the first, which holds the partner's set-up."""
-    return case["coupling"]["startup_timeout"] if step == first else None
+    # the message before the traceback, in one write: the partner's abort may kill this rank any moment
+    abort(message, detail=traceback.format_exc())
 
 
 def _checkpoint_due(case: dict, step: int) -> bool:
     k = case["coupling"]["checkpoint_interval"]
     return k is not None and (step + 1) % k == 0
-
-
-def _series_state(series: TimeSeries) -> dict:
-    return {"time": np.asarray(series.time), **{n: np.asarray(v) for n, v in series.values.items()}}
-
-
-def _restore_series(series: TimeSeries, saved: dict) -> None:
-    series.time = list(saved["time"])
-    for name in series.values:
-        series.values[name] = list(saved[name])
 
 
 def _owned_block(n: int, rank: int, size: int) -> slice:
@@ -108,49 +102,53 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
     out_dir = Path(out_dir)
     summary = {"program": "particle", "status": "failed", "ranks": {"particle": 1}}
     try:
-        link = connect("particle", case["coupling"]["receive_timeout"], case["coupling"]["startup_timeout"])
-        local = link.local
         saved = _read_particle_checkpoint(restart) if restart else None
         first = saved["step"] if saved else 0
-        if link.leader:
-            link.handshake(handshake_info(case, first))
-            vertices = link.recv_array((3,), what="interface vertices")
-            triangles = link.recv_array((3,), what="interface triangles").astype(np.int64)
-        else:
-            vertices = triangles = None
-        vertices, triangles = local.bcast((vertices, triangles), root=0)
+        p = Participant("particle", case, first)
+        local = p.local
+        alive = Heartbeat(out_dir, "particle", local.rank)
+        start_motion = np.concatenate([saved["interface"]["displacement"].ravel(),
+                                       saved["interface"]["velocity"].ravel()]) if saved else None
+        vertices, triangles = p.initialize(handshake_info(case, first), motion=start_motion)
         nv, nt = len(vertices), len(triangles)
-        link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
         blocks = [_owned_block(nt, r, local.size) for r in range(local.size)]
         patches = InterfacePatches(vertices, triangles, blocks[local.rank])
         sim = Simulation(case, interface=patches, comm=local)
         state = sim.state
-        dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
         impulse = np.zeros_like(patches.triangle_load)
         wall_impulse = np.zeros((nv, 3))
-        gathered = np.zeros((nt, 3, 3)) if link.leader else None
+        gathered = np.zeros((nt, 3, 3)) if p.leader else None
         counts = [3 * 3 * (b.stop - b.start) for b in blocks]
-        motion = np.zeros(6 * nv)
         series = TimeSeries()
         series.declare("interface_force", "N", "total force of the particles on the interface (x, y, z)")
         series.declare("interface_moment", "N m", "total moment about the origin of the interface forces")
         sim.declare_probes(series)
         if saved:
-            sim.restore(saved["t"], saved["steps"], saved["sets"])
-            patches.move(saved["interface"]["displacement"], saved["interface"]["velocity"])
-            _restore_series(series, saved["series"])
-            sim.restore_probes(series)
-        snapshots = ParticleSnapshots(out_dir, state.dim) if link.leader and state.particle_sets() else None
+            if len(saved["states"]) != local.size:
+                raise CouplingError(f"particle side: the checkpoint in {restart} was written by "
+                                    f"{len(saved['states'])} particle ranks, this run has {local.size}")
+            sim.load_state_bytes(saved["states"][local.rank])  # everything, contact histories included
+            state = sim.state
+            patches = state.interface
+            series.load_arrays(saved["series"])
+        snapshots = ParticleSnapshots(out_dir, state.dim) if p.leader and state.particle_sets() else None
         snap_dt = case["output"]["snapshot_interval"] or math.inf
         next_snap = state.t + snap_dt
         if state.particle_sets():
             sim.write_snapshot(snapshots)
-        bar = Progress(case["time"]["end"], progress if link.leader else "none",
+        bar = Progress(case["time"]["end"], progress if p.leader else "none",
                        label=f"particle {case['case']['name']}")
         start = time.perf_counter()
-        exchange_time = 0.0
-        for step in range(first, n_steps):
-            t1 = (step + 1) * dt_c
+        exchange_time = rollback_time = 0.0
+        forces = np.zeros((nv, 3))
+        memento = None
+        while p.ongoing:
+            t0 = time.perf_counter()
+            memento = p.keep_state(sim.save_state, sim.restore_state, memento)
+            rollback_time += time.perf_counter() - t0
+            if p.requires_reading_checkpoint:
+                patches.move(*p.read_data())  # this iteration's motion of the structure
+            t1, step = p.window_end, p.step
             impulse.fill(0.0)
             wall_impulse.fill(0.0)
             elapsed, substeps = 0.0, 0
@@ -166,41 +164,41 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
             # the mean load over the step carries its impulse; one sub-step is its own mean
             mean = patches.triangle_load if substeps == 1 else impulse / elapsed
             t0 = time.perf_counter()
-            local.Gatherv(np.ascontiguousarray(mean), [gathered, counts] if link.leader else None, root=0)
-            if link.leader:
+            local.Gatherv(np.ascontiguousarray(mean), [gathered, counts] if p.leader else None, root=0)
+            if p.leader:
                 forces = vertex_forces(triangles, gathered, nv)
                 if patches.wall_vertices is not None:
                     forces += wall_impulse / elapsed
-                _injected_fault("particle", step, forces)
-                link.send(FORCES, step, t1, forces)
-                if link.receive(MOTION, step, t1, motion, _first_timeout(case, step, first)) == STOP:
-                    raise CouplingError(f"particle side: the structure stopped at coupling step {step}")
-            local.Bcast(motion, root=0)
+                _injected_fault("particle", step, forces, state)
+            p.write_data(forces)
+            p.advance()
             exchange_time += time.perf_counter() - t0
-            m = motion.reshape(2, nv, 3)
-            patches.move(m[0], m[1])
+            if not p.window_complete:
+                continue
+            patches.move(*p.read_data())
             view = sim.output_state()  # collective: gathered once for the probes and the files
             values = sim.sample_probes(view)
-            if link.leader:
+            states = local.gather(sim.state_bytes(), root=0) if _checkpoint_due(case, step) else None
+            if p.leader:
                 series.sample(t1, {"interface_force": forces.sum(axis=0),
                                    "interface_moment": np.cross(patches.vertices, forces).sum(axis=0), **values})
-                if _checkpoint_due(case, step):
-                    _write_particle_checkpoint(out_dir, step + 1, view, series)
-            if state.particle_sets() and (t1 >= next_snap * (1 - 1e-12) or step == n_steps - 1):
+                if states is not None:
+                    _write_particle_checkpoint(out_dir, step + 1, view, series, states)
+            if state.particle_sets() and (t1 >= next_snap * (1 - 1e-12) or step == p.steps - 1):
                 sim.write_snapshot(snapshots, view)
                 next_snap += snap_dt
+            alive.beat(step + 1, t1)
             bar.update(t1, step + 1)
-        if link.leader:
-            link.send(STOP, n_steps, state.t)
         bar.close()
         sim.wall_time = time.perf_counter() - start
         summary = sim.summary("ok")  # collective (particle counts)
-        if not link.leader:
+        if not p.leader:
             return 0
         series.write(out_dir / ".timeseries.particle.h5")
         summary["ranks"] = {"particle": local.size}
-        summary["coupling"] = {"steps": n_steps, "first_step": first, "dt": dt_c, "interface_vertices": nv,
-                               "interface_triangles": nt, "exchange_wall_time_s": round(exchange_time, 6)}
+        summary["coupling"] = {"steps": p.steps, "first_step": first, "dt": p.dt, "interface_vertices": nv,
+                               "interface_triangles": nt, "exchange_wall_time_s": round(exchange_time, 6),
+                               "rollback_wall_time_s": round(rollback_time, 6), **p.report()}
         write_fragment(out_dir, "particle", summary)
         return 0
     except BaseException as err:  # noqa: BLE001 - every fault must end the whole job
@@ -208,7 +206,9 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         return 1
 
 
-def _write_particle_checkpoint(out_dir: Path, step: int, state, series: TimeSeries) -> None:
+def _write_particle_checkpoint(out_dir: Path, step: int, state, series: TimeSeries, states: list) -> None:
+    """``sets/``: the particle arrays (to look at); ``state/rank<r>``: each rank's whole state
+    (``Simulation.state_bytes``: what the restart continues from, exactly)."""
     folder = out_dir / "checkpoint"
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / "particle.h5.tmp"
@@ -217,9 +217,11 @@ def _write_particle_checkpoint(out_dir: Path, step: int, state, series: TimeSeri
         for pset in state.particle_sets():
             for name, a in pset.arrays.items():
                 f[f"sets/{pset.kind}/{name}"] = a
+        for rank, blob in enumerate(states):
+            f[f"state/rank{rank}"] = np.frombuffer(blob, dtype=np.uint8)
         f["interface/displacement"] = state.interface.displacement
         f["interface/velocity"] = state.interface.velocity
-        for name, a in _series_state(series).items():
+        for name, a in series.arrays().items():
             f[f"series/{name}"] = a
     os.replace(tmp, folder / "particle.h5")
 
@@ -229,23 +231,18 @@ def _read_particle_checkpoint(restart: Path) -> dict:
     if not path.is_file():
         raise CouplingError(f"particle side: no checkpoint at {path}")
     with h5py.File(path, "r") as f:
-        return {"step": int(f.attrs["step"]), "t": float(f.attrs["t"]), "steps": int(f.attrs["steps"]),
-                "sets": {k: {n: f[f"sets/{k}/{n}"][()] for n in f[f"sets/{k}"]} for k in f.get("sets", {})},
+        if "state" not in f:
+            raise CouplingError(f"particle side: {path} holds no particle state (written by an older version); "
+                                "start the run anew")
+        return {"step": int(f.attrs["step"]), "t": float(f.attrs["t"]),
+                "states": [f[f"state/rank{r}"][()].tobytes() for r in range(len(f["state"]))],
                 "interface": {n: f[f"interface/{n}"][()] for n in f["interface"]},
-                "series": _datasets(f["series"])}
-
-
-def _datasets(group) -> dict:
-    """{path: array} of every dataset below an HDF5 group (series names may hold a "/")."""
-    out = {}
-    group.visititems(lambda name, item: out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None)
-    return out
+                "series": h5_datasets(f["series"])}
 
 
 # ----------------------------------------------------------------------------- structure side
 def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path | None = None) -> int:
     from fem_code.model import StructuralModel, StructuralSolver
-    from fem_code.newmark import State
     from fem_code.records import StructureRecords
 
     from .stability import EnergyGuard
@@ -253,14 +250,11 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
     out_dir = Path(out_dir)
     summary = {"program": "fem", "status": "failed", "ranks": {"fem": 1}}
     try:
-        link = connect("fem", case["coupling"]["receive_timeout"], case["coupling"]["startup_timeout"])
-        if link.local.size > 1:
-            raise CouplingError("fem side: the structure program runs on one rank; use --fem-ranks 1")
         start = time.perf_counter()
         model = StructuralModel(case)
         if model.interface is None:
             raise CouplingError("fem side: [structure.interface] names no region, nothing to couple")
-        dt_c, n_steps = case["coupling"]["dt"], coupling_steps(case)
+        dt_c = case["coupling"]["dt"]
         solver = StructuralSolver(model, dt_c)
         solver.init(0.0)
         saved = None
@@ -269,50 +263,61 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
             if not path.is_file():
                 raise CouplingError(f"fem side: no checkpoint at {path}")
             saved = dict(np.load(path))
-            solver.state = State(float(saved["t"]), saved["u"], saved["v"], saved["a"], saved["f"])
-            solver.work, solver.dissipated = float(saved["work"]), float(saved["dissipated"])
-            solver.interface_work, solver._f_interface = float(saved["interface_work"]), saved["f_interface"]
-            solver._e0 = float(saved["e0"])
+            solver.restore({k: saved[k] for k in StructuralSolver.SAVED})
         first = int(saved["step"]) if saved else 0
         setup_time = time.perf_counter() - start
-        link.handshake(handshake_info(case, first))
-        link.send_array(model.interface.vertices)
-        link.send_array(model.interface.triangles.astype(np.float64))
+        p = Participant("fem", case, first)
+        if p.local.size > 1:
+            raise CouplingError("fem side: the structure program runs on one rank; use --fem-ranks 1")
+        alive = Heartbeat(out_dir, "fem", 0)
+        if saved:
+            p.acceleration_load({k[6:]: v for k, v in saved.items() if k.startswith("accel_")})
         nv = model.interface.nvertices
-        link.payload_size = {FORCES: 3 * nv, MOTION: 6 * nv}
-        forces = np.zeros(3 * nv)
+        start_motion = _motion(solver) if saved else None
+        p.initialize(handshake_info(case, first), model.interface.vertices, model.interface.triangles, start_motion)
         series = TimeSeries()
         records = StructureRecords(model, case)
         records.declare(series)
+        if p.implicit:
+            series.declare("coupling/iterations", "", "passes over the coupling step until it converged")
+            series.declare("coupling/displacement_residual", "",
+                           "relative change of the interface displacement in the last iteration")
+            series.declare("coupling/force_residual", "",
+                           "relative change of the interface force in the last iteration")
         if saved:
-            _restore_series(series, {k[7:]: v for k, v in saved.items() if k.startswith("series_")})
+            series.load_arrays({k[7:]: v for k, v in saved.items() if k.startswith("series_")})
         bar = Progress(case["time"]["end"], progress, label=f"fem {case['case']['name']}")
         guard = EnergyGuard(case)  # ends an unstable staggered run (interface energy growing)
         summary["stability"] = guard.report
-        solve_time = exchange_time = 0.0
-        for step in range(first, n_steps):
-            t1 = (step + 1) * dt_c
+        solve_time = exchange_time = rollback_time = 0.0
+        start_state = None
+        while p.ongoing:
             t0 = time.perf_counter()
-            if link.receive(FORCES, step, t1, forces, _first_timeout(case, step, first)) == STOP:
-                raise CouplingError(f"fem side: the particle program stopped at coupling step {step}")
+            start_state = p.keep_state(solver.save, solver.restore, start_state)
+            rollback_time += time.perf_counter() - t0
+            step, t1 = p.step, p.window_end
+            F = p.read_data().copy()  # advance() receives the next step's forces into the buffer
             t2 = time.perf_counter()
-            F = forces.reshape(nv, 3)
             solver.step(F)  # one dt_c: the effective matrix stays factorised
             t3 = time.perf_counter()
+            motion = _motion(solver)
+            _injected_fault("fem", step, motion)
+            p.write_data(motion)
+            p.advance()
+            exchange_time += time.perf_counter() - t3
+            solve_time += t3 - t2
+            if not p.window_complete:
+                continue
             energy = solver.energy()
             guard.check(step, t1, F, solver.interface_displacements(), energy["kinetic"] + energy["strain"])
-            motion = np.concatenate([solver.interface_displacements().ravel(), solver.interface_velocities().ravel()])
-            _injected_fault("fem", step, motion)
-            link.send(MOTION, step, t1, motion)
-            exchange_time += (t2 - t0) + (time.perf_counter() - t3)
-            solve_time += t3 - t2
-            series.sample(t1, records.sample(solver, F, energy, t1))
+            values = records.sample(solver, F, energy, t1)
+            if p.implicit:
+                values.update({f"coupling/{k}": v for k, v in p.last_step().items()})
+            series.sample(t1, values)
             if _checkpoint_due(case, step):
-                _write_fem_checkpoint(out_dir, step + 1, solver, series)
+                _write_fem_checkpoint(out_dir, step + 1, solver, series, p.acceleration_state())
+            alive.beat(step + 1, t1)
             bar.update(t1, step + 1)
-        end = np.zeros(3 * nv)
-        if link.receive(FORCES, n_steps, n_steps * dt_c, end) != STOP:
-            raise CouplingError("fem side: expected STOP after the last coupling step")
         bar.close()
         series.write(out_dir / ".timeseries.fem.h5")
         np.save(out_dir / "structure_displacement.npy", solver.u)
@@ -321,12 +326,14 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
 
             write_fields(out_dir / "structure" / "final.vtu", model, solver.u, solver.v)
         summary["design"] = records.design(series)
-        summary.update(status="ok", effects=[], steps=n_steps, t_end=n_steps * dt_c,
+        summary["coupling"] = p.report()
+        summary.update(status="ok", effects=[], steps=p.steps, t_end=p.steps * dt_c,
                        wall_time_s=round(time.perf_counter() - start, 6),
                        particles={}, ranks={"fem": 1}, version=VERSION,
                        structure={"dof": int(model.ndof), "setup_wall_time_s": round(setup_time, 6),
                                   "solve_wall_time_s": round(solve_time, 6),
                                   "exchange_wall_time_s": round(exchange_time, 6),
+                                  "rollback_wall_time_s": round(rollback_time, 6),
                                   "factorisations": solver.integrator.factorisations})
         write_fragment(out_dir, "fem", summary)
         return 0
@@ -335,14 +342,16 @@ def run_structure_side(case: dict, out_dir: Path, progress: str, restart: Path |
         return 1
 
 
-def _write_fem_checkpoint(out_dir: Path, step: int, solver, series: TimeSeries) -> None:
+def _motion(solver) -> np.ndarray:
+    """The interface motion the structure sends: vertex displacements then velocities (6 V)."""
+    return np.concatenate([solver.interface_displacements().ravel(), solver.interface_velocities().ravel()])
+
+
+def _write_fem_checkpoint(out_dir: Path, step: int, solver, series: TimeSeries, acceleration: dict) -> None:
     folder = out_dir / "checkpoint"
     folder.mkdir(parents=True, exist_ok=True)
-    s = solver.state
-    data = {"step": step, "t": s.t, "u": s.u, "v": s.v, "a": s.a, "f": s.f, "work": solver.work,
-            "interface_work": solver.interface_work, "f_interface": solver._f_interface,
-            "dissipated": solver.dissipated, "e0": solver._e0,
-            **{f"series_{k}": v for k, v in _series_state(series).items()}}
+    data = {"step": step, **solver.save(), **{f"accel_{k}": v for k, v in acceleration.items()},
+            **{f"series_{k}": v for k, v in series.arrays().items()}}
     tmp = folder / "fem.tmp.npz"
     np.savez(tmp, **data)
     os.replace(tmp, folder / "fem.npz")

@@ -264,6 +264,25 @@ class StructuralSolver:
         self.steps += 1
         return s1
 
+    # names of what ``save`` returns (the checkpoint file holds them too)
+    SAVED = ("t", "u", "v", "a", "f", "work", "interface_work", "f_interface", "f_full", "dissipated", "e0",
+             "steps")
+
+    def save(self) -> dict:
+        """The solver's state: Newmark state and energy accounts (plain arrays and numbers)."""
+        s = self.state
+        return {"t": s.t, "u": s.u.copy(), "v": s.v.copy(), "a": s.a.copy(), "f": s.f.copy(), "work": self.work,
+                "interface_work": self.interface_work, "f_interface": self._f_interface.copy(),
+                "f_full": self._f_full.copy(), "dissipated": self.dissipated, "e0": self._e0, "steps": self.steps}
+
+    def restore(self, saved: dict) -> None:
+        """Back to a ``save``d state: stepping on from it repeats the same computation bit for bit."""
+        self.state = State(float(saved["t"]), saved["u"].copy(), saved["v"].copy(), saved["a"].copy(),
+                           saved["f"].copy())
+        self.work, self.interface_work = float(saved["work"]), float(saved["interface_work"])
+        self._f_interface, self._f_full = saved["f_interface"].copy(), saved["f_full"].copy()
+        self.dissipated, self._e0, self.steps = float(saved["dissipated"]), float(saved["e0"]), int(saved["steps"])
+
     # --- outputs ---------------------------------------------------------------
     @property
     def u(self) -> np.ndarray:
@@ -276,6 +295,11 @@ class StructuralSolver:
     @property
     def a(self) -> np.ndarray:
         return self.model.expand(self.state.a)
+
+    @property
+    def interface_load(self) -> np.ndarray:
+        """The full-DOF nodal load vector of the interface forces of the last step (N)."""
+        return self._f_interface
 
     def interface_displacements(self) -> np.ndarray:
         return self.model.interface.gather(self.u)

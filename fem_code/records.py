@@ -5,7 +5,11 @@ Series (``timeseries.h5`` group ``structure/``):
 - ``reaction`` (N): total support force on the structure; ``base_shear`` (N) = -reaction, the
   force the structure puts on its foundation; ``overturning_moment`` (N m): the moment of the
   support forces on the foundation about the base centre (0, 0, z_base);
-- ``applied_force`` (N): total interface force received; ``structure_inertia`` (N): sum M a_abs,
+- ``applied_force`` (N): total interface force received; ``received_moment`` (N m): the moment
+  about the origin of the vertex forces received, at the interface vertices (the reference
+  configuration: linear theory); ``applied_moment`` (N m): that of the nodal loads the structure
+  applies after the transfer (equal to the received one: the transfer is moment-exact);
+  ``structure_inertia`` (N): sum M a_abs,
   a_abs = relative acceleration + ground acceleration, so that
   applied_force = base_shear + structure_inertia + (the small mass-proportional damping force);
 - ``energy/*`` (J): kinetic and strain energy (relative to the base), external work, the part of it
@@ -44,6 +48,9 @@ class StructureRecords:
         series.declare("overturning_moment", "N m", "moment of the structure's force on its foundation "
                                                     "about the base centre")
         series.declare("applied_force", "N", "total interface force received (x, y, z)")
+        series.declare("received_moment", "N m", "moment about the origin of the interface vertex forces "
+                                                 "received (at the undeformed vertices)")
+        series.declare("applied_moment", "N m", "moment about the origin of the interface nodal loads applied")
         series.declare("structure_inertia", "N", "sum of M a_abs over the structure")
         for name in ("kinetic", "strain", "external_work", "interface_work", "damping_loss", "balance"):
             series.declare(f"energy/{name}", "J", f"structure: {name.replace('_', ' ')}")
@@ -60,7 +67,9 @@ class StructureRecords:
         ground = model.loads.ground(t) if model.loads.ground is not None else None
         u = solver.u
         out = {"reaction": -shear, "base_shear": shear, "overturning_moment": moment,
-               "applied_force": F.sum(axis=0), "structure_inertia": model.inertia_force(solver.a, ground),
+               "applied_force": F.sum(axis=0), "applied_moment": model.moment(solver.interface_load, np.zeros(3)),
+               "received_moment": np.cross(model.interface.vertices, F).sum(axis=0),
+               "structure_inertia": model.inertia_force(solver.a, ground),
                **{f"energy/{k}": v for k, v in energy.items()},
                **{f"{n}_displacement": u.reshape(-1, 3)[k] for n, k in model.monitors.items()}}
         if self.stress_interval is not None:

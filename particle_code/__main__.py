@@ -12,7 +12,7 @@ def run(case, out_dir, progress, restart=None):
         return run_particle_side(case, out_dir, progress, restart)
     from .program import run_case
 
-    return run_case(case, out_dir, progress)
+    return run_case(case, out_dir, progress, restart)
 
 
 sys.exit(program_main("particle", run))

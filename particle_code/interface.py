@@ -12,8 +12,8 @@ assembled from all triangles in triangle order (``vertex_forces``), so that
 they do not depend on how many particle ranks computed them.  Particles that
 touch the interface as a wall (the ``fem_interface`` entry of ``[[walls]]``)
 put their reaction on the wall mesh's vertices (``state.wall_loads``,
-``walls.loads``: the SPH wall terms; the DEM wall contacts do not scatter
-theirs); ``wall_vertex_loads`` reads the interface's part.
+``walls.loads``: the SPH wall terms and the DEM wall contacts, force- and
+moment-exact); ``wall_vertex_loads`` reads the interface's part.
 """
 from __future__ import annotations
 

@@ -19,9 +19,9 @@ import numpy as np
 from scene.case import load_case
 from scene.cli import mpi_world
 from scene.effects import compose
-from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, write_fragment
+from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, h5_datasets, write_fragment
 
-from .fields import ACCUMULATORS, ParticleSet
+from .fields import ACCUMULATORS
 from .probes import probe_classes
 
 
@@ -193,21 +193,45 @@ class Simulation:
             self.check_finite()
         return dt
 
-    def restore(self, t: float, steps: int, sets: dict) -> None:
-        """Continue from saved particle arrays ({kind: {field: array}}, whole sets as a checkpoint holds them)."""
-        state = self.state
-        state.t, state.steps = t, steps
-        for kind, arrays in sets.items():
-            pset = state.particle_set(kind)
-            if pset is state.fluid and state.decomposition is not None:
-                full = ParticleSet(kind, len(arrays["position"]), pset.dim)
-                for name, a in arrays.items():
-                    full.set(name, a, pset.units.get(name, ""))
-                state.fluid = state.decomposition.partition(full)
-                state.sph.ff = None  # a new local set: new neighbour lists
-                continue
-            for name, a in arrays.items():
-                pset.set(name, a)
+    def _state_roots(self) -> tuple:
+        # the step's call counts and timers are not part of it: a repeated pass costs what it costs
+        return (self.state, self.step.effects, self.step.meter, self.probes, self.averaging, [self.dt_last])
+
+    def _shared(self) -> dict:
+        s = self.state
+        return {"case": self.case, "fluid_constants": s.fluid_constants, "wall_tables": s.wall_tables,
+                "wall_quadrant_tables": s.wall_quadrant_tables}
+
+    def save_state(self):
+        """Save everything a step can change, in memory (``rollback.RollbackPoint``), for
+        ``restore_state``: an implicit coupling step runs the same interval again from it."""
+        from .rollback import RollbackPoint
+
+        return RollbackPoint(self._state_roots(), shared=tuple(self._shared().values()))
+
+    def state_bytes(self) -> bytes:
+        """Everything a step can change, as bytes for a checkpoint file (``load_state_bytes``)."""
+        from .rollback import dumps
+
+        return dumps(self._state_roots(), self._shared())
+
+    def load_state_bytes(self, data: bytes) -> None:
+        """Continue from ``state_bytes`` of the same case (and rank): this run's state, effects and
+        probes are replaced by the saved ones, so the run goes on exactly as the saved one would."""
+        from scene.effects import Step
+
+        from .rollback import loads
+
+        state, effects, meter, probes, averaging, dt = loads(data, self._shared(), self.comm)
+        old = self.step
+        self.step = Step(effects, old.fuse)
+        self.step.calls, self.step.wall_time, self.step.meter = old.calls, old.wall_time, meter
+        self.state, self.probes, self.averaging, self.dt_last = state, probes, averaging, dt[0]
+
+    def restore_state(self, saved) -> None:
+        """Roll back to ``saved`` (from ``save_state``); the same objects hold the saved values."""
+        saved.restore()
+        self.dt_last = saved.roots[-1][0]
 
     def check_finite(self) -> None:
         for pset in self.state.particle_sets():
@@ -221,6 +245,19 @@ class Simulation:
                     raise SimulationFailed(
                         f"{bad} {pset.kind} particles have non-finite {name} at step {self.state.steps}, "
                         f"t = {self.state.t:.6g} s (unstable: reduce time.cfl or check the case)")
+        f = self.state.fluid
+        if f is not None and "density" in f:
+            rho = f["density"]
+            bad = ~(rho > 0.0)  # negative, zero or NaN: no equation of state makes sense of it
+            count = int(np.count_nonzero(bad))
+            if self.state.decomposition is not None:
+                count = self.comm.allreduce(count)
+            if count:
+                worst = float(rho[bad][0]) if bad.any() else float("nan")
+                raise SimulationFailed(
+                    f"{count} fluid particles have a density that is not positive (e.g. {worst:g} kg/m^3) at "
+                    f"step {self.state.steps}, t = {self.state.t:.6g} s (unstable: reduce time.cfl or check "
+                    "the case)")
 
     def finished(self) -> bool:
         end = self.case["time"]["end"]
@@ -236,14 +273,6 @@ class Simulation:
                 series.declare(name if c is None else f"{name}/{c}", unit,
                                getattr(probe, "doc", "") + ("" if c is None else f": {c}"),
                                getattr(probe, "attrs", None))
-
-    def restore_probes(self, series: TimeSeries) -> None:
-        """Probes that accumulate (``restore``) continue from the last sample of restored series."""
-        if not series.time:
-            return
-        for name, probe in self.probes:
-            if hasattr(probe, "restore"):
-                probe.restore({c: series.values[f"{name}/{c}"][-1] for c in probe.components})
 
     def output_state(self):
         """The state to sample and write: on several ranks the whole fluid gathered on rank 0
@@ -280,12 +309,24 @@ class Simulation:
         return out
 
     def run(self, out_dir: str | Path | None = None, progress: str = "none", timeseries: TimeSeries | None = None,
-            on_step=None) -> dict:
-        """Advance to ``time.end``; write outputs into ``out_dir`` when given; return the summary."""
-        case, state = self.case, self.state
+            on_step=None, restart: Path | None = None) -> dict:
+        """Advance to ``time.end``; write outputs into ``out_dir`` when given; return the summary.
+
+        ``restart``: a results folder whose ``checkpoint/particle.h5`` (``[output]
+        checkpoint_interval``) the run continues from, exactly as the run that wrote it went on."""
+        case = self.case
         t_end = case["time"]["end"]
         series = timeseries or TimeSeries()
         self.declare_probes(series)
+        snap_dt = case["output"]["snapshot_interval"]
+        probe_dt = case["output"]["probe_interval"]
+        check_dt = case["output"]["checkpoint_interval"]
+        next_snap = snap_dt if snap_dt else math.inf
+        next_probe = 0.0
+        next_check = check_dt if check_dt and out_dir is not None else math.inf
+        if restart is not None:
+            next_probe, next_snap, next_check = self._restart_from(Path(restart), series)
+        state = self.state
         snapshots = None
         last_snap = -1
         if out_dir is not None:
@@ -293,12 +334,9 @@ class Simulation:
             if self.leader:
                 out_dir.mkdir(parents=True, exist_ok=True)
                 snapshots = ParticleSnapshots(out_dir, state.dim)
-            self.write_snapshot(snapshots)
-            last_snap = state.steps
-        snap_dt = case["output"]["snapshot_interval"]
-        probe_dt = case["output"]["probe_interval"]
-        next_snap = snap_dt if snap_dt else math.inf
-        next_probe = 0.0
+            if restart is None:
+                self.write_snapshot(snapshots)
+                last_snap = state.steps
         bar = Progress(t_end, progress, label=f"particle {case['case']['name']}")
         start = time.perf_counter()
         try:
@@ -320,6 +358,9 @@ class Simulation:
                     self.write_snapshot(snapshots)
                     last_snap = state.steps
                     next_snap += snap_dt
+                if state.t >= next_check * (1 - 1e-12) and not self.finished():
+                    next_check += check_dt
+                    self._write_checkpoint(out_dir, series, (next_probe, next_snap, next_check))
                 bar.update(state.t, state.steps)
             self.check_finite()
             if out_dir is not None and last_snap != state.steps:
@@ -331,6 +372,45 @@ class Simulation:
                 series.write(out_dir / ".timeseries.particle.h5")
         self.timeseries = series
         return self.summary("ok")
+
+    def _write_checkpoint(self, out_dir: Path, series: TimeSeries, schedule: tuple) -> None:
+        """``checkpoint/particle.h5``: every rank's whole state (``state_bytes``), the series so far
+        and when the next probe sample, snapshot and checkpoint are due (collective)."""
+        import h5py
+
+        blob = self.state_bytes()
+        states = self.comm.gather(blob, root=0) if self.comm is not None else [blob]
+        if not self.leader:
+            return
+        folder = out_dir / "checkpoint"
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / "particle.h5.tmp"
+        with h5py.File(tmp, "w") as f:
+            f.attrs.update(t=self.state.t, steps=self.state.steps, next_probe=schedule[0], next_snapshot=schedule[1],
+                           next_checkpoint=schedule[2])
+            for rank, b in enumerate(states):
+                f[f"state/rank{rank}"] = np.frombuffer(b, dtype=np.uint8)
+            for name, a in series.arrays().items():
+                f[f"series/{name}"] = a
+        tmp.replace(folder / "particle.h5")
+
+    def _restart_from(self, restart: Path, series: TimeSeries) -> tuple:
+        """Load this rank's state and the series from ``restart/checkpoint/particle.h5``; the schedule."""
+        import h5py
+
+        path = restart / "checkpoint" / "particle.h5"
+        if not path.is_file():
+            raise SimulationFailed(f"--restart {restart}: no checkpoint at {path} "
+                                   "(set [output] checkpoint_interval in the run that should write one)")
+        size = 1 if self.comm is None else self.comm.size
+        rank = 0 if self.comm is None else self.comm.rank
+        with h5py.File(path, "r") as f:
+            if len(f["state"]) != size:
+                raise SimulationFailed(f"--restart {restart}: the checkpoint was written by {len(f['state'])} "
+                                       f"particle ranks, this run has {size}")
+            self.load_state_bytes(f[f"state/rank{rank}"][()].tobytes())
+            series.load_arrays(h5_datasets(f["series"]))
+            return float(f.attrs["next_probe"]), float(f.attrs["next_snapshot"]), float(f.attrs["next_checkpoint"])
 
     def write_snapshot(self, snapshots, view=GATHER) -> None:
         """Append the particle sets to ``snapshots`` (collective unless ``view`` is given; rank 0 writes)."""
@@ -374,7 +454,8 @@ class Simulation:
 
 
 def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
-    """Run a case as the particle program; write the summary fragment; return the exit code."""
+    """Run a case as the particle program (continued from ``restart``'s checkpoint if given);
+    write the summary fragment; return the exit code."""
     comm = mpi_world()
     leader = comm is None or comm.rank == 0
     sim = None
@@ -382,7 +463,7 @@ def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
         from .interface import rigid_structure
 
         sim = Simulation(case, interface=rigid_structure(case), comm=comm)
-        summary = sim.run(out_dir, progress=progress if leader else "none")
+        summary = sim.run(out_dir, progress=progress if leader else "none", restart=restart)
         code = 0
     except Exception as err:  # the run contract: a failed run still says why in its summary
         traceback.print_exc()

@@ -35,6 +35,9 @@ CORE_SCHEMA = {
                                    doc="interval of field snapshots; default: first and last state only"),
         "probe_interval": Float(default=None, positive=True, unit="s",
                                 doc="interval of probe samples; default: every step"),
+        "checkpoint_interval": Float(default=None, positive=True, unit="s",
+                                     doc="particle program alone: write checkpoint/particle.h5 this often in "
+                                         "simulated time, for --restart (coupled runs: coupling.checkpoint_interval)"),
         "progress": Choice(default="auto", choices=("auto", "bar", "log", "none"),
                            doc="progress bar on a terminal (auto), always a bar, log lines, or nothing"),
         "effect_timing": Choice(default="fused", choices=("fused", "per_effect"),

@@ -54,9 +54,9 @@ def program_main(program: str, run_case, argv=None) -> int:
     out_dir = Path(args.out) if args.out else default_out_dir(case)
     out_dir.mkdir(parents=True, exist_ok=True)
     progress = args.progress or case["output"]["progress"]
-    if args.restart and not coupled(case):
-        print("error: --restart continues coupled runs; this case has no [coupling] (or a rigid structure)",
-              file=sys.stderr)
+    if args.restart and not coupled(case) and program != "particle":
+        print(f"error: --restart continues coupled runs and the particle program alone, not the {program} "
+              "program alone", file=sys.stderr)
         return 2
     code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
     world = mpi_world()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -66,6 +67,115 @@ def command(case_file: str, out_dir: Path, args, progs: list[str], progress: str
     return line
 
 
+# hydra's report of a rank that ended badly (killed, or exited without MPI_Finalize)
+BAD_TERMINATION = re.compile(r"PID (\d+) RUNNING AT \S+\s*\n=\s*EXIT CODE: (\d+)")
+EXIT_STRING = re.compile(r"EXIT STRING: (.+)")
+
+
+def run_passing_through(line: list[str], env: dict, timeout: float | None) -> tuple[int | None, str]:
+    """Run mpiexec with its output passed through as it comes; (exit code or None on timeout,
+    the last 64 kB of its output, for ``explain_dead_rank``)."""
+    import threading
+
+    proc = subprocess.Popen(line, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    tail = bytearray()
+    lock = threading.Lock()
+
+    def pump(pipe, sink):
+        for chunk in iter(lambda: os.read(pipe.fileno(), 65536), b""):
+            sink.write(chunk)
+            sink.flush()
+            with lock:
+                tail.extend(chunk)
+                del tail[:-65536]
+
+    threads = [threading.Thread(target=pump, args=(proc.stdout, sys.stdout.buffer), daemon=True),
+               threading.Thread(target=pump, args=(proc.stderr, sys.stderr.buffer), daemon=True)]
+    for t in threads:
+        t.start()
+    try:
+        code = proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        code = None
+    for t in threads:
+        t.join(timeout=5)
+    return code, tail.decode(errors="replace")
+
+
+def explain_dead_rank(out_dir: Path, progs: list[str], tail: str) -> None:
+    """Summary fragments for the programs that ended without one: stopped by the job's abort.
+
+    When a program failed with a message (its fragment written), the others were
+    stopped by its abort.  When a rank died without a word, mpiexec names its pid
+    and exit code, and every rank's heartbeat (``scene.records.Heartbeat``) names
+    its program and the last step it reached: the dead rank's program is told as
+    dead, the others as stopped by mpiexec."""
+    from .records import fragment_path, write_fragment
+
+    missing = [p for p in progs if not fragment_path(out_dir, p).is_file()]
+    if not missing:
+        return
+    beats = {}
+    for path in Path(out_dir).glob(".alive.*.json"):
+        try:
+            beat = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        program, rank = path.name.split(".")[2:4]
+        beats[int(beat["pid"])] = (program, int(rank), beat)
+
+    def reached(beat) -> str:
+        return "before its first step" if beat["step"] < 0 else \
+            f"after step {beat['step']} (t = {beat['t']:.6g} s)"
+
+    def where(program) -> str:
+        mine = [b for prog, _, b in beats.values() if prog == program]
+        return f" {reached(mine[0])}" if mine else ""
+
+    ended = [p for p in progs if p not in missing]  # those wrote why they failed; the job was aborted
+    if ended:
+        for program in missing:
+            write_fragment(out_dir, program, {"program": program, "status": "failed", "error": (
+                f"{program} side: stopped{where(program)} when the {ended[0]} program ended the job "
+                "(its message says why)")})
+        return
+    found = BAD_TERMINATION.search(tail)
+    if found is None:
+        return
+    pid, exit_code = int(found.group(1)), int(found.group(2))
+    how = EXIT_STRING.search(tail)
+    cause = how.group(1).strip() if how else f"exit code {exit_code}"
+    victim = beats.get(pid)
+    for program in missing:
+        if victim is None:
+            error = f"a rank of the job (pid {pid}) died ({cause}); the {program} program was stopped with it"
+        elif victim[0] == program:
+            error = (f"{program} side: rank {victim[1]} (pid {pid}) died ({cause}) {reached(victim[2])}, "
+                     "without a message of its own (killed, or out of memory)")
+        else:
+            error = (f"{program} side: stopped by mpiexec{where(program)} when the {victim[0]} program's rank "
+                     f"{victim[1]} died ({cause})")
+        write_fragment(out_dir, program, {"program": program, "status": "failed", "error": error})
+
+
+def run_child(case_file, out_dir, sets=(), timeout: float | None = None) -> tuple[subprocess.CompletedProcess, float]:
+    """Run a case as ``scripts/run`` does, in a child process, with ``--set`` overrides ``sets``
+    and no progress bar (for study and benchmark scripts): (the finished process, wall time s)."""
+    import time
+
+    line = [sys.executable, "-m", "scene.launcher", str(case_file), "--out", str(out_dir), "--progress", "none"]
+    for s in sets:
+        line += ["--set", s]
+    env = dict(os.environ)
+    env.setdefault("NUMBA_THREADING_LAYER", "omp")
+    start = time.monotonic()
+    proc = subprocess.run(line, cwd=Path(__file__).resolve().parent.parent, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+    return proc, time.monotonic() - start
+
+
 def main(argv=None) -> int:
     args = arguments().parse_args(argv)
     case = checked_case(args.case, args.overrides)
@@ -85,16 +195,16 @@ def main(argv=None) -> int:
     if args.particle_ranks > 1 and case.get("fluid") is None and case.get("coupling") is None:
         print("error: --particle-ranks > 1: this case has no fluid to split among ranks", file=sys.stderr)
         return 2
-    if args.restart and not coupled(case):
-        print("error: --restart continues coupled runs; this case has no [coupling] (or a rigid structure)",
-              file=sys.stderr)
+    if args.restart and not coupled(case) and progs != ["particle"]:
+        print("error: --restart continues coupled runs and runs of the particle program alone; this case "
+              "runs the FEM program alone", file=sys.stderr)
         return 2
     if args.fem_ranks > 1 and "fem" in progs:
         print("error: --fem-ranks > 1: the FEM program runs on one rank so far", file=sys.stderr)
         return 2
     out_dir = Path(args.out) if args.out else default_out_dir(case)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in list(out_dir.glob(".summary.*.json")) + list(out_dir.glob(".timeseries.*.h5")):
+    for stale in [*out_dir.glob(".summary.*.json"), *out_dir.glob(".timeseries.*.h5"), *out_dir.glob(".alive.*.json")]:
         stale.unlink()
     progress = args.progress or case["output"]["progress"]
     if progress == "auto":
@@ -106,11 +216,12 @@ def main(argv=None) -> int:
     env.setdefault("NUMBA_THREADING_LAYER", "omp")
     if args.particle_ranks > 1:  # ranks x threads within the cores
         env.setdefault("NUMBA_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // args.particle_ranks)))
-    try:
-        code = subprocess.run(line, env=env, timeout=args.timeout).returncode
-    except subprocess.TimeoutExpired:
+    code, tail = run_passing_through(line, env, args.timeout)
+    if code is None:
         code = 1
         print(f"error: the job did not end within {args.timeout} s and was stopped", file=sys.stderr)
+    elif code != 0:
+        explain_dead_rank(out_dir, progs, tail)
     merge_timeseries(out_dir, progs)
     summary = merge_summaries(out_dir, progs, case, {
         "ranks": {"particle": args.particle_ranks if "particle" in progs else 0,

@@ -56,6 +56,16 @@ class TimeSeries:
         for name, series in self.values.items():
             series.append(np.asarray(values[name], dtype=float))
 
+    def arrays(self) -> dict:
+        """The samples so far as arrays, ``time`` and one per series (for a checkpoint)."""
+        return {"time": np.asarray(self.time), **{n: np.asarray(v) for n, v in self.values.items()}}
+
+    def load_arrays(self, saved: dict) -> None:
+        """Continue from ``arrays()`` of a checkpoint (the same series declared)."""
+        self.time = list(saved["time"])
+        for name in self.values:
+            self.values[name] = list(saved[name])
+
     def write(self, path: Path) -> None:
         with h5py.File(path, "w") as g:
             d = g.create_dataset("time", data=np.asarray(self.time, dtype=float))
@@ -174,8 +184,41 @@ class Progress:
             self.bar.close()
 
 
+def h5_datasets(group) -> dict:
+    """{path: array} of every dataset below an HDF5 group (series names may hold a "/")."""
+    out = {}
+    group.visititems(lambda name, item: out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None)
+    return out
+
+
 def fragment_path(out_dir: Path, program: str) -> Path:
     return Path(out_dir) / f".summary.{program}.json"
+
+
+def heartbeat_path(out_dir: Path, program: str, rank: int) -> Path:
+    return Path(out_dir) / f".alive.{program}.{rank}.json"
+
+
+class Heartbeat:
+    """Each rank's sign of life: ``.alive.<program>.<rank>.json`` with its pid and the last step
+    and time it reached, rewritten at most once per ``interval`` s of wall time.  If mpiexec
+    reports a rank dead (killed, crashed without a word), the launcher finds out from these
+    which program it was and how far both had got (``scene.launcher``)."""
+
+    def __init__(self, out_dir: Path, program: str, rank: int, interval: float = 1.0):
+        self.path = heartbeat_path(out_dir, program, rank)
+        self.interval = interval
+        self.last = -math.inf
+        self.beat(-1, 0.0, force=True)
+
+    def beat(self, step: int, t: float, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self.last < self.interval:
+            return
+        self.last = now
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"pid": os.getpid(), "step": step, "t": t}))
+        os.replace(tmp, self.path)
 
 
 def write_fragment(out_dir: Path, program: str, summary: dict) -> None:

@@ -28,6 +28,8 @@ from scene.effects import Effect, register
 
 from .laws import H_DELTA, H_ER, H_MR, contact_stiffness
 from .neighbours import pair_list
+from ..walls.loads import scatter_contact_couples
+from ..walls.loads import wall_loads as wall_vertex_loads
 from .wall_contact import group_starts
 
 _MUR = 4  # rolling friction column of both material tables
@@ -113,7 +115,8 @@ def gather_pair_torques(row_start, tstart, tslot, mr, torque):
 
 @njit(cache=True, parallel=True)
 def wall_rolling(law_code, table, wall_material, group_start, sphere, normal, fnormal, omega, radius, material,
-                 hist, diss, torque, dt):
+                 hist, diss, couple, torque, dt):
+    """Rolling couples of the sphere-wall contacts: into ``torque`` and, per contact, ``couple`` (K, 3)."""
     for g in prange(group_start.shape[0] - 1):
         i = sphere[group_start[g]]
         for s in range(group_start[g], group_start[g + 1]):
@@ -124,6 +127,7 @@ def wall_rolling(law_code, table, wall_material, group_start, sphere, normal, fn
             torque[i, 0] += m0
             torque[i, 1] += m1
             torque[i, 2] += m2
+            couple[s, 0], couple[s, 1], couple[s, 2] = m0, m1, m2
             diss[s] = ds
 
 
@@ -159,9 +163,13 @@ class RollingResistance(Effect):
             c = w.contacts
             sph = c.sphere
             diss = np.zeros(len(sph))
+            couple = np.zeros((len(sph), 3))
             wall_rolling(self.law_code, self.table, w.wall_material, group_starts(sph), sph, c.normal, c.normal_force,
-                         g["angular_velocity"], g["radius"], g["material"], c.xi, diss, g["torque"], dt)
+                         g["angular_velocity"], g["radius"], g["material"], c.xi, diss, couple, g["torque"], dt)
             self.dissipated += float(diss.sum())
+            # the reaction couples on the wall (the structure's load when the wall is the FEM interface)
+            scatter_contact_couples(c.hits.cell, c.normal, couple, state.walls.vertices, state.walls.cells,
+                                    wall_vertex_loads(state).force)
 
     def elastic_energy(self, state) -> float:
         # the rolling springs' energy sits in the history rows; the contact effects report

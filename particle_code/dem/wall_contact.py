@@ -28,10 +28,13 @@ vanished in the same step and has the nearest normal (n_old . n_new > 0.9), so
 that rolling or sliding across a floor of many triangles keeps one continuous
 spring, as on one large triangle.
 
-The reaction -F acts on the wall at q: ``wall_loads`` gives its sum over a wall
-region and box, for the ``wall_force`` probe.  It is not scattered to the wall
-vertices (``state.wall_loads``, ``walls.loads``, as the SPH wall terms do), so
-grains on an ``fem_interface`` wall do not load the structure.
+The reaction -F acts on the wall at the point p = q - (delta/2) n where F acts
+on the sphere: ``wall_loads`` gives its sum over a wall region and box, for the
+``wall_force`` probe, and every step it is scattered to the vertices of the
+contact's cell (``state.wall_loads``, ``walls.loads.scatter_contact_reactions``,
+force- and moment-exact), as the SPH wall terms scatter theirs: grains on an
+``fem_interface`` wall load the structure, and spheres, clumps and blocks (through
+their corner spheres) alike.
 """
 from __future__ import annotations
 
@@ -43,6 +46,8 @@ from scene.schema import Float, Text
 
 from .laws import H_DELTA, HISTORY_WIDTH, contact_law, contact_release, contact_response
 from .neighbours import max_displacement
+from ..walls.loads import scatter_contact_reactions
+from ..walls.loads import wall_loads as wall_vertex_loads
 from ..walls.query import build_wall_bins, candidate_contacts, refresh_wall_bins, wall_candidates
 
 
@@ -297,6 +302,7 @@ class SphereWallContact(Effect):
         mesh = state.walls
         if mesh is None or g.count == 0:
             return
+        reactions = wall_vertex_loads(state).force  # zeroed once a step: no contact, no load
         if mesh is not self.mesh:
             self.mesh = mesh
             # bins for the candidate search (reach r_max + skin), valid while the wall moves up to their skin
@@ -322,6 +328,8 @@ class SphereWallContact(Effect):
                             c.dissipated_step, c.energy, g["force"], g["torque"], dt, no_tension)
         self.dissipated += float(c.dissipated_step.sum())
         self.elastic = float(c.energy.sum())
+        scatter_contact_reactions(hits.cell, hits.point, hits.normal, hits.overlap, c.force, mesh.vertices,
+                                  mesh.cells, reactions)
 
     def elastic_energy(self, state) -> float:
         return self.elastic

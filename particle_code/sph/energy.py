@@ -119,16 +119,6 @@ class EnergyBudgetProbe:
         self.components = (["kinetic", "potential", "internal", "total", "residual"]
                            + [f"work_{n}" for n in self.meter.forces] + [f"internal_{n}" for n in self.meter.density])
 
-    def restore(self, last: dict) -> None:
-        """Continue the budget from a checkpoint's last sample (component -> value)."""
-        m = self.meter
-        for n in m.forces:
-            m.work[n] = float(last[f"work_{n}"])
-        for n in m.density:
-            m.internal[n] = float(last[f"internal_{n}"])
-        booked = sum(v for k, v in m.work.items() if k != "gravity") + sum(m.internal.values())
-        self.e0 = float(last["total"] - last["residual"] - booked)
-
     def sample(self, state, t) -> dict:
         f = state.fluid
         kinetic = 0.5 * float(np.sum(f["mass"][:, None] * f["velocity"] ** 2))

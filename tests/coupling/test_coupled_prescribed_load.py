@@ -68,7 +68,19 @@ def test_force_and_moment_sent_equal_applied(coupled_run):
     weight = 9810.0 * 1.0 * np.pi * 1.0 ** 2 / 4
     assert sent[-1, 2] == pytest.approx(-weight, rel=0.02)
     assert sent[-1, 0] == pytest.approx(sent[-1, 1], rel=1e-6)
-    assert np.all(np.isfinite(moment))
+    # the moment of the vertex forces received (at the undeformed vertices, as the linear structure
+    # sees them) = that of the nodal loads it applies: the consistent transfer is moment-exact;
+    # and = the moment sent, which the particle side takes at the displaced vertices (u ~ 1e-6 R)
+    received, applied_moment = _moments(coupled_run)
+    scale_m = np.abs(sent).max() * 1.0  # |x| |F|, |x| ~ the tank radius 1 m
+    assert np.abs(moment).max() > 0.1 * scale_m  # a real moment, not zero by symmetry
+    assert np.abs(received - applied_moment).max() <= 1e-10 * scale_m
+    assert np.abs(moment - received).max() <= 1e-5 * scale_m
+
+
+def _moments(run):
+    with h5py.File(run / "timeseries.h5") as f:
+        return f["structure/received_moment"][()], f["structure/applied_moment"][()]
 
 
 def test_summary_reports_both_programs(coupled_run):

@@ -61,7 +61,8 @@ def _geometry(case):
     return lo, hi, hi[2] - lo[2]
 
 
-def test_panel_displacement_matches_fem_alone(panel_run):
+def static_centre_deflection() -> np.ndarray:
+    """The panel centre's displacement (3,) m from the FEM program alone under rho0 g (z_s - z)."""
     from fem_code.model import StructuralModel
     from scene.case import load_case
 
@@ -70,7 +71,11 @@ def test_panel_displacement_matches_fem_alone(panel_run):
     case["structure"]["loads"] = [{"kind": "hydrostatic", "region": "wetted", "ramp": 0.0,
                                    "specific_weight": case["fluid"]["rest_density"] * G, "surface_level": hi[2]}]
     model = StructuralModel(case)
-    u_static = model.static().reshape(-1, 3)[model.monitors["panel_centre"]]
+    return model.static().reshape(-1, 3)[model.monitors["panel_centre"]]
+
+
+def test_panel_displacement_matches_fem_alone(panel_run):
+    u_static = static_centre_deflection()
     with h5py.File(panel_run / "timeseries.h5") as f:
         t = f["structure/time"][()]
         u = _late(f["structure/panel_centre_displacement"][()], t)

@@ -68,9 +68,9 @@ def test_interface_force_is_base_shear_plus_structure_inertia(short_runs):
 
 
 def test_restart_continues_the_run(short_runs, tmp_path):
-    """Stopped at 0.28 s and continued from its checkpoint, the coupled tank ends where the
-    uninterrupted run does: the structure to round-off, the fluid's energy budget (its sums
-    and the energy at the start restored from the series) likewise."""
+    """Stopped at 0.28 s and continued from its checkpoint, the coupled tank ends exactly where
+    the uninterrupted run does: the checkpoint holds the particle program's whole state (the
+    fluid in its cell order, neighbour lists, wall-weight context, the energy budget's sums)."""
     half, rest = tmp_path / "half", tmp_path / "rest"
     proc = run_case(DEFAULT, half, *SHORT, "--set", "time.end=0.28", timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -80,11 +80,10 @@ def test_restart_continues_the_run(short_runs, tmp_path):
     u_full, u_rest = (np.load(f / "structure_displacement.npy") for f in (full, rest))
     print(f"structure displacement: max |restarted - full| = {np.abs(u_rest - u_full).max():.3g} "
           f"of {np.abs(u_full).max():.3g} m")
-    # the restarted fluid is re-sorted into cell order: its sums run in another order, so the two
-    # runs agree to the round-off that reordering leaves (as the 1- and 2-rank runs do)
-    assert np.abs(u_rest - u_full).max() <= 1e-9 * np.abs(u_full).max()
+    assert np.array_equal(u_rest, u_full)
     assert_same_histories(full, rest, ("energy/residual", "energy/work_base_excitation", "energy/total",
-                                       "eta_east", "structure/base_shear", "structure/energy/interface_work"))
+                                       "eta_east", "structure/base_shear", "structure/energy/interface_work"),
+                          rel=0.0)
 
 
 def test_rigid_tank_early_force_follows_potential_theory(short_runs):

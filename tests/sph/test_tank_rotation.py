@@ -89,6 +89,7 @@ CYLINDER = harness.CASES / "sph_ww_hydrostatic_cylinder.toml"
 OMEGA, R, H, G, DP = 12.0, 0.1, 0.1, 9.81, 0.01
 
 
+@pytest.mark.slow  # 100-220 s on a shared 2-core machine: with the long validation runs
 def test_solid_body_rotation_reaches_the_paraboloid(tmp_path):
     path = tmp_path / "spin.toml"
     path.write_text(CYLINDER.read_text() + f"""
