@@ -42,6 +42,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from scene.schema import CaseError
 from scene.records import Heartbeat, ParticleSnapshots, Progress, TimeSeries, VERSION, h5_datasets, write_fragment
 
 from .link import PROTOCOL_VERSION, CouplingError, abort, coupling_hash
@@ -201,6 +202,8 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
                                "rollback_wall_time_s": round(rollback_time, 6), **p.report()}
         write_fragment(out_dir, "particle", summary)
         return 0
+    except CaseError:
+        raise  # bad input found at set-up: the job ends with exit 2 (scene.cli)
     except BaseException as err:  # noqa: BLE001 - every fault must end the whole job
         _fail("particle", out_dir, summary, err)
         return 1

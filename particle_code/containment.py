@@ -32,7 +32,6 @@ TOL = 1e-9   # m
 
 def containers(case: dict) -> list | None:
     """Functions x (N, dim) -> inside mask for every container of the case; None if one is unknown."""
-    dim = case["case"]["dimension"]
     out = []
     for w in case.get("walls") or []:
         shape = w["shape"]
@@ -47,6 +46,13 @@ def containers(case: dict) -> list | None:
             out.append(_cylinder(base, w["radius"], w["height"], not w["roof"]))
         elif shape in ("sphere", "circle"):
             out.append(_ball(np.asarray(w["center"], float), w["radius"]))
+    return out + particle_wall_containers(case)
+
+
+def particle_wall_containers(case: dict) -> list:
+    """The containers among the particle walls' regions (``[[effects.particle_walls.regions]]``)."""
+    dim = case["case"]["dimension"]
+    out = []
     pw = case.get("effects", {}).get("particle_walls")
     for reg in (pw or {}).get("regions", []):
         if reg["shape"] == "container":
@@ -57,78 +63,156 @@ def containers(case: dict) -> list | None:
     return out
 
 
-# Each container is a function (x (N, dim) m, margin (N,) m) -> mask of the balls of radius
-# margin around x that lie wholly inside it (margin 0: the points).
+# Each container is called as (x (N, dim) m, margin (N,) m) -> mask of the balls of radius
+# margin around x that lie wholly inside it (margin 0: the points).  Classes, not closures, so
+# that a run's watch (which holds them) goes into a checkpoint.
 
-def _box(lo, hi, open_top):
-    def inside(x, margin):
-        top = np.where(np.arange(len(hi)) == len(hi) - 1, np.inf if open_top else hi[-1], hi)
+class _box:
+    def __init__(self, lo, hi, open_top):
+        self.lo = lo
+        self.top = np.where(np.arange(len(hi)) == len(hi) - 1, np.inf if open_top else hi[-1], hi)
+
+    def __call__(self, x, margin):
         m = margin[:, None]
-        return np.all((x - m >= lo - TOL) & (x + m <= top + TOL), axis=1)
-    return inside
+        return np.all((x - m >= self.lo - TOL) & (x + m <= self.top + TOL), axis=1)
 
 
-def _cylinder(base, radius, height, open_top):
-    def inside(x, margin):
-        rho = np.hypot(x[:, 0] - base[0], x[:, 1] - base[1])
-        z = x[:, 2] - base[2]
-        return (rho + margin <= radius + TOL) & (z - margin >= -TOL) & ((z + margin <= height + TOL) | open_top)
-    return inside
+class _cylinder:
+    def __init__(self, base, radius, height, open_top):
+        self.base, self.radius, self.height, self.open_top = base, radius, height, open_top
+
+    def __call__(self, x, margin):
+        rho = np.hypot(x[:, 0] - self.base[0], x[:, 1] - self.base[1])
+        z = x[:, 2] - self.base[2]
+        return ((rho + margin <= self.radius + TOL) & (z - margin >= -TOL)
+                & ((z + margin <= self.height + TOL) | self.open_top))
 
 
-def _ball(center, radius):
-    def inside(x, margin):
-        return np.sqrt(np.sum((x - center) ** 2, axis=1)) + margin <= radius + TOL
-    return inside
+class _ball:
+    def __init__(self, center, radius):
+        self.center, self.radius = center, radius
+
+    def __call__(self, x, margin):
+        return np.sqrt(np.sum((x - self.center) ** 2, axis=1)) + margin <= self.radius + TOL
 
 
-def _outside(x, tests, period, margin=0.0):
+def wrapped(x, period) -> np.ndarray:
+    """The points x (N, dim) m (a copy) taken modulo the period on each periodic axis (period > 0)."""
     x = np.array(x, float, ndmin=2)
-    margin = np.broadcast_to(np.asarray(margin, float), (len(x),))
     for k, p in enumerate(period):
         if p > 0:
             x[:, k] = np.mod(x[:, k], p)
+    return x
+
+
+def outside(x, tests, period, margin=0.0):
+    """Mask of the points x (N, dim) m (balls of radius ``margin``) inside none of the containers ``tests``."""
+    x = wrapped(x, period)
+    margin = np.broadcast_to(np.asarray(margin, float), (len(x),))
     inside = np.zeros(len(x), bool)
     for test in tests:
         inside |= test(x, margin)
     return ~inside
 
 
+def wall_mesh(case: dict):
+    """The case's walls as one mesh, when they hold a shape the containers above do not know (a
+    file, an obstacle) and none comes from the FEM program at run time; else None."""
+    walls = case.get("walls") or []
+    if not walls or any(w["shape"] == "fem_interface" for w in walls):
+        return None
+    if not any(w["shape"] == "file" or w.get("domain", "inside") == "outside" for w in walls):
+        return None
+    from .walls.schema import build_walls
+
+    return build_walls(case)
+
+
+def _points(case: dict):
+    """(key, points (N, dim) m, margin (N,) m, what the points are) of everything that must lie inside."""
+    dim = case["case"]["dimension"]
+    fluid = case.get("fluid")
+    if fluid is not None:
+        from .sph.setup import region_points
+
+        for i, reg in enumerate(fluid["regions"]):
+            pts = region_points(reg, dim, fluid["spacing"])
+            yield (f"fluid.regions[{i}]", pts, 0.0,
+                   lambda out, pts=pts: f"{int(out.sum())} of its {len(pts)} particles lie outside the walls (the "
+                   f"first at {np.round(pts[out][0], 6).tolist()} m); move the region inside the container or "
+                   "enlarge the container")
+    grains = case.get("granular") or {}
+    for i, sphere in enumerate(grains.get("spheres", [])):
+        yield (f"granular.spheres[{i}].position", np.array([sphere["position"]], float), sphere["radius"],
+               lambda out, s=sphere: f"the sphere of radius {s['radius']} m at {list(s['position'])} m is not "
+               "wholly inside the walls (it lies outside, cuts a wall or sits in an obstacle)")
+    for i, box in enumerate(grains.get("lattice", [])):
+        corners = np.array([[(box["box_max"] if (c >> k) & 1 else box["box_min"])[k] for k in range(3)]
+                            for c in range(8)], float)
+        yield (f"granular.lattice[{i}]", corners, 0.0,
+               lambda out, b=box: f"the box {list(b['box_min'])} .. {list(b['box_max'])} m reaches outside the walls")
+    for i, probe in enumerate(case.get("probes") or []):
+        if probe["kind"] in ("pressure", "water_height") and probe.get("point") is not None:
+            yield (f"probes[{i}].point", np.array([probe["point"]], float), 0.0,
+                   lambda out, p=probe: f"{list(p['point'])} m lies outside the walls (or inside an obstacle); "
+                   "a probe there records nothing")
+
+
 def check_case(case: dict, file: str | None) -> None:
-    """Refuse fluid regions, grains and probe points outside every container (CaseError naming the key)."""
+    """Refuse fluid regions that hold no particle, and fluid regions, grains and probe points
+    outside the walls (CaseError naming the key):
+    against the containers known from the case's parameters, and against the wall surface itself
+    (``watch.WallParity``) when the walls hold a file or an obstacle."""
+    items = list(_points(case))
+    for key, pts, _, _ in items:
+        if not len(pts):
+            raise CaseError(file, key, f"holds no particle at fluid.spacing = {case['fluid']['spacing']:g} m "
+                                       "(the region is smaller than the spacing)")
     tests = containers(case)
-    if not tests:
+    mesh = wall_mesh(case)
+    if not tests and mesh is None:
         return
     fluid = case.get("fluid")
     dim = case["case"]["dimension"]
     period = np.zeros(dim)
     if fluid is not None and fluid["periodic_length"] is not None:
         period = np.asarray(fluid["periodic_length"], float)
-    if fluid is not None:
-        from .sph.setup import region_points
+    if mesh is not None:
+        from .watch import WallParity, distance_to_walls, obstacle_regions
 
-        for i, reg in enumerate(fluid["regions"]):
-            pts = region_points(reg, dim, fluid["spacing"])
-            out = _outside(pts, tests, period) if len(pts) else np.zeros(0, bool)
-            if out.any():
-                raise CaseError(file, f"fluid.regions[{i}]",
-                                f"{int(out.sum())} of its {len(pts)} particles lie outside the walls "
-                                f"(the first at {np.round(pts[out][0], 6).tolist()} m); move the region "
-                                "inside the container or enlarge the container")
-    grains = case.get("granular")
-    for i, sphere in enumerate((grains or {}).get("spheres", [])):
-        if _outside(sphere["position"], tests, period, sphere["radius"])[0]:
-            raise CaseError(file, f"granular.spheres[{i}].position",
-                            f"the sphere of radius {sphere['radius']} m at {list(sphere['position'])} m is not "
-                            "wholly inside the walls (it lies outside or cuts a wall)")
-    for i, box in enumerate((grains or {}).get("lattice", [])):
-        corners = np.array([[(box["box_max"] if (c >> k) & 1 else box["box_min"])[k] for k in range(3)]
-                            for c in range(8)], float)
-        if _outside(corners, tests, period).any():
-            raise CaseError(file, f"granular.lattice[{i}]",
-                            f"the box {list(box['box_min'])} .. {list(box['box_max'])} m reaches outside the walls")
-    for i, probe in enumerate(case.get("probes") or []):
-        if probe["kind"] in ("pressure", "water_height") and probe.get("point") is not None:
-            if _outside(probe["point"], tests, period)[0]:
-                raise CaseError(file, f"probes[{i}].point",
-                                f"{list(probe['point'])} m lies outside the walls; a probe there records nothing")
+        parity = WallParity(mesh, obstacle_regions(case))
+    for key, pts, margin, say in items:
+        out = outside(pts, tests, period, margin) if tests else np.zeros(len(pts), bool)
+        if mesh is not None:
+            x = wrapped(pts, period)
+            by_mesh = parity.outside(x)
+            if key.startswith("probes") and by_mesh.any():  # a gauge's foot on the floor is on the wall
+                by_mesh &= distance_to_walls(x, mesh.vertices, mesh.cells) > TOL
+            out |= by_mesh
+        if out.any():
+            raise CaseError(file, key, say(out))
+    if mesh is not None and fluid is not None:
+        _check_normals(case, mesh, file)
+
+
+def _check_normals(case: dict, mesh, file) -> None:
+    """The normals of each file wall point to the fluid: the fluid's initial particles within two
+    spacings of it lie on its positive side (``walls.query.nearest``)."""
+    from .sph.setup import region_points
+    from .walls.query.bins import build_wall_bins
+    from .walls.query.nearest import nearest_wall
+
+    fluid = case["fluid"]
+    dim = case["case"]["dimension"]
+    pts = np.concatenate([region_points(r, dim, fluid["spacing"]) for r in fluid["regions"]])
+    hits = nearest_wall(pts, mesh, build_wall_bins(mesh, 2.0 * fluid["spacing"]))
+    for i, w in enumerate(case["walls"]):
+        if w["shape"] != "file":
+            continue
+        near = (hits.cell >= 0) & (mesh.cell_region[np.maximum(hits.cell, 0)] == i)
+        behind = int(np.count_nonzero(hits.distance[near] < 0.0))
+        if behind > near.sum() // 2:
+            raise CaseError(file, f"walls[{i}].flip_normals",
+                            f"the normals of {w['path']} point away from the fluid ({behind} of the "
+                            f"{int(near.sum())} fluid particles near it are behind it); set flip_normals = "
+                            f"{str(not w['flip_normals']).lower()}")

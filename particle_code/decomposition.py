@@ -122,6 +122,10 @@ class SlabDecomposition:
             if name in f:
                 f[name][ghost] = 0.0
 
+    def owned_mask(self, fluid: ParticleSet) -> np.ndarray:
+        """The rows of ``fluid`` this rank owns (not its ghosts)."""
+        return fluid[GHOST] == 0
+
     def owned_only(self, fluid: ParticleSet, per_particle: np.ndarray) -> np.ndarray:
         """``per_particle`` with the ghosts' rows zeroed (a copy)."""
         out = per_particle.copy()

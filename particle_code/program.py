@@ -19,10 +19,12 @@ import numpy as np
 from scene.case import load_case
 from scene.cli import mpi_world
 from scene.effects import compose
+from scene.schema import CaseError
 from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, h5_datasets, write_fragment
 
 from .fields import ACCUMULATORS
 from .probes import probe_classes
+from .watch import RunWatch
 
 
 # Default of the output methods' ``view``: gather the output state now (a collective).
@@ -135,7 +137,23 @@ class Simulation:
                 probe.attach(self.step, state)
         # probes that report the mean over each probe interval see every step
         self.averaging = [probe for _, probe in self.probes if hasattr(probe, "accumulate")]
+        self.watch = RunWatch(case, state)
         self.dt_last = 0.0
+        self._check_fixed_time_step()
+
+    def _check_fixed_time_step(self) -> None:
+        """A ``time.dt`` above the stability limit of the set-up state is bad input (exit 2), in a
+        run of this program alone and in a coupled one alike."""
+        fixed = self.case["time"]["dt"]
+        if fixed is None:
+            return
+        limit = self.stability_limit()
+        if fixed > limit * 1.000001:
+            worst = min(self.step.effects, key=lambda e: e.max_time_step(self.state))
+            raise CaseError(self.case.get("_file"), "time.dt",
+                            f"{fixed:g} s exceeds the stability limit {limit:g} s of the active effects (set by "
+                            f"effect {worst.name}); give at most that, or leave time.dt out to take time.cfl x "
+                            "the limit")
 
     @classmethod
     def from_file(cls, path, overrides=()) -> "Simulation":
@@ -172,7 +190,8 @@ class Simulation:
         """The step towards ``t_target`` (s): the remaining interval split into equal steps, none
         longer than ``time.dt`` or ``time.cfl`` x the stability limit (not a full step and a sliver)."""
         remaining = t_target - self.state.t
-        dt_max = self.case["time"]["dt"] or self.case["time"]["cfl"] * self.stability_limit()
+        fixed = self.case["time"]["dt"]
+        dt_max = self.time_step() if fixed is not None else self.case["time"]["cfl"] * self.stability_limit()
         return remaining / max(1, math.ceil(remaining / dt_max * (1 - 1e-9)))
 
     def advance(self, dt: float | None = None) -> float:
@@ -195,7 +214,8 @@ class Simulation:
 
     def _state_roots(self) -> tuple:
         # the step's call counts and timers are not part of it: a repeated pass costs what it costs
-        return (self.state, self.step.effects, self.step.meter, self.probes, self.averaging, [self.dt_last])
+        return (self.state, self.step.effects, self.step.meter, self.probes, self.averaging, self.watch,
+                [self.dt_last])
 
     def _shared(self) -> dict:
         s = self.state
@@ -222,11 +242,11 @@ class Simulation:
 
         from .rollback import loads
 
-        state, effects, meter, probes, averaging, dt = loads(data, self._shared(), self.comm)
+        state, effects, meter, probes, averaging, watch, dt = loads(data, self._shared(), self.comm)
         old = self.step
         self.step = Step(effects, old.fuse)
         self.step.calls, self.step.wall_time, self.step.meter = old.calls, old.wall_time, meter
-        self.state, self.probes, self.averaging, self.dt_last = state, probes, averaging, dt[0]
+        self.state, self.probes, self.averaging, self.watch, self.dt_last = state, probes, averaging, watch, dt[0]
 
     def restore_state(self, saved) -> None:
         """Roll back to ``saved`` (from ``save_state``); the same objects hold the saved values."""
@@ -266,7 +286,9 @@ class Simulation:
 
     # -- a whole run ---------------------------------------------------------
     def declare_probes(self, series: TimeSeries) -> None:
-        """One dataset per probe of the case, with its unit."""
+        """One dataset per probe of the case, with its unit, and the run's watch (``watch``)."""
+        for name, unit, doc in self.watch.names():
+            series.declare(name, unit, doc)
         for name, probe in self.probes:
             for c in getattr(probe, "components", None) or [None]:
                 unit = getattr(probe, "units", {}).get(c, probe.unit)
@@ -289,6 +311,7 @@ class Simulation:
         gathered, None on the other ranks).
         """
         split = self.state.decomposition
+        watched = self.watch.sample(self.state, *(() if split is None else (split.comm, split.owned_mask)))
         summed = {}
         if split is not None:
             from mpi4py import MPI
@@ -299,7 +322,7 @@ class Simulation:
             view = self.output_state()
         if view is None:
             return {}
-        out = {}
+        out = dict(watched)
         for name, probe in self.probes:
             value = summed[name] if name in summed else probe.sample(view, view.t)
             if isinstance(value, dict):  # a probe of several components: datasets name/component
@@ -341,7 +364,7 @@ class Simulation:
         start = time.perf_counter()
         try:
             while True:
-                if self.probes and (probe_dt is None or state.t >= next_probe * (1 - 1e-12)):
+                if probe_dt is None or state.t >= next_probe * (1 - 1e-12):
                     values = self.sample_probes()
                     if self.leader:
                         series.sample(state.t, values)
@@ -428,7 +451,7 @@ class Simulation:
     def summary(self, status: str, error: str | None = None) -> dict:
         out = {
             "program": "particle",
-            "status": status,
+            "status": "leaked" if status == "ok" and self.watch.leaked else status,
             "effects": self.step.names,
             "effect_calls": dict(self.step.calls),
             "effect_wall_time_s": {k: round(v, 6) for k, v in self.step.wall_time.items()},
@@ -446,6 +469,7 @@ class Simulation:
         if split is not None:
             out["decomposition"] = {"kind": "slabs", "axis": "xyz"[split.axis], "cuts_m": split.cuts.tolist(),
                                     "partitions": split.partitions}
+        out["watch"] = self.watch.report()
         if self.state.walls is not None:
             out["particles"]["wall_cells"] = int(len(self.state.walls.cells))
         if error:
@@ -465,6 +489,8 @@ def run_case(case: dict, out_dir: Path, progress: str, restart=None) -> int:
         sim = Simulation(case, interface=rigid_structure(case), comm=comm)
         summary = sim.run(out_dir, progress=progress if leader else "none", restart=restart)
         code = 0
+    except CaseError:
+        raise  # bad input found at set-up: exit 2, nothing written (scene.cli)
     except Exception as err:  # the run contract: a failed run still says why in its summary
         traceback.print_exc()
         summary = sim.summary("failed", f"{type(err).__name__}: {err}") if sim else {

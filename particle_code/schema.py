@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from scene.schema import CaseError, SectionList, Text
 
-from . import containment, probes
+from . import containment, probes, sizes, watch
 from .dem import schema as dem
 from .sph import schema as sph
 from .walls import motion as wall_motion
@@ -21,6 +21,7 @@ SECTIONS = {
     **sph.SECTIONS,
     **dem.SECTIONS,
     **walls.SECTIONS,
+    **watch.SECTIONS,
     "probes": SectionList(default=[], kind_key="kind", variants=PROBE_VARIANTS,
                           fields={"name": Text(doc="dataset name in timeseries.h5")},
                           doc="monitored quantities written to timeseries.h5"),
@@ -39,10 +40,15 @@ def loads_interface(case: dict) -> bool:
 def check_case(case: dict, file: str | None) -> None:
     for family in (sph, dem, walls, wall_motion):
         family.check_case(case, file)
+    sizes.check_case(case, file)
     containment.check_case(case, file)
     names = [p["name"] for p in case["probes"]]
     walls_named = [w["name"] for w in case.get("walls") or []]
     for i, p in enumerate(case["probes"]):
+        for family, section in ((sph.PROBES, "fluid"), (dem.PROBES, "granular")):
+            if p["kind"] in family and case.get(section) is None:
+                raise CaseError(file, f"probes[{i}].kind", f"\"{p['kind']}\" samples the [{section}], which the "
+                                                           "case does not have")
         if names.index(p["name"]) != i:
             raise CaseError(file, f"probes[{i}].name", f"probe name {p['name']!r} is used twice")
         if p["kind"] == "overflow" and "overflow" not in case["effects"]:

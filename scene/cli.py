@@ -58,8 +58,14 @@ def program_main(program: str, run_case, argv=None) -> int:
         print(f"error: --restart continues coupled runs and the particle program alone, not the {program} "
               "program alone", file=sys.stderr)
         return 2
-    code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
     world = mpi_world()
+    try:
+        code = run_case(case, out_dir, progress, Path(args.restart) if args.restart else None)
+    except CaseError as err:  # bad input only the set-up could see (a time step above the stability limit)
+        print(f"error: {err}", file=sys.stderr, flush=True)
+        if world is not None and world.size > 1:
+            world.Abort(2)  # the partner program and the other ranks end too
+        return 2
     if not coupled(case) and (world is None or world.rank == 0):
         # run alone (not through scripts/run): the program's results are the run's
         from .records import merge_summaries, merge_timeseries

@@ -125,7 +125,7 @@ def check_dependencies(case: dict, file: str | None) -> None:
                 raise CaseError(file, f"effects.{name}",
                                 f"cannot be on together with effects.{other}; choose one")
         for section in cls.needs:
-            if case.get(section) is None:
+            if not case.get(section):  # absent, or an empty list of [[walls]]
                 raise CaseError(file, f"effects.{name}",
                                 f"needs a [{section}] section, which the case does not have")
 

@@ -203,6 +203,7 @@ def main(argv=None) -> int:
         print("error: --fem-ranks > 1: the FEM program runs on one rank so far", file=sys.stderr)
         return 2
     out_dir = Path(args.out) if args.out else default_out_dir(case)
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in [*out_dir.glob(".summary.*.json"), *out_dir.glob(".timeseries.*.h5"), *out_dir.glob(".alive.*.json")]:
         stale.unlink()
@@ -217,6 +218,10 @@ def main(argv=None) -> int:
     if args.particle_ranks > 1:  # ranks x threads within the cores
         env.setdefault("NUMBA_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // args.particle_ranks)))
     code, tail = run_passing_through(line, env, args.timeout)
+    if code == 2:  # a program refused the case at set-up (it said why): nothing written
+        if created:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        return 2
     if code is None:
         code = 1
         print(f"error: the job did not end within {args.timeout} s and was stopped", file=sys.stderr)
@@ -227,18 +232,30 @@ def main(argv=None) -> int:
         "ranks": {"particle": args.particle_ranks if "particle" in progs else 0,
                   "fem": args.fem_ranks if "fem" in progs else 0},
         "command": line})
-    if summary["status"] == "ok":
+    if summary["status"] in ("ok", "leaked"):
         summary = report(out_dir, case, summary)
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
         if summary.get("plots"):
             print(f"plots: {out_dir / 'plots'}/ ({len(summary['plots'])} PNG)", file=sys.stderr)
     print(f"{summary['case']}: {summary['status']}"
-          + (f" ({summary.get('error')})" if summary["status"] != "ok" else "")
+          + (f" ({summary.get('error')})" if summary["status"] == "failed" else "")
+          + (f" ({leak_line(summary)})" if summary["status"] == "leaked" else "")
           + f", {summary['steps']} steps, t = {summary['t_end']:.4g} s, wall {summary['wall_time_s']:.1f} s"
           + f"; results in {out_dir}/", file=sys.stderr)
+    if summary["status"] == "leaked":
+        return LEAKED if code == 0 else 1
     if summary["status"] != "ok":
         return 1
     return 0 if code == 0 else 1
+
+
+LEAKED = 3  # the exit code of a run that went on past a leak ([watch] leak = "report")
+
+
+def leak_line(summary: dict) -> str:
+    leak = summary["particle"]["watch"]["outside_walls"]["first_leak"]
+    return (f"{leak['count']} {leak['set']} particles outside the walls from t = {leak['time_s']:.4g} s on, "
+            f"at most {max(summary['particle']['watch']['outside_walls']['max'].values())}; see particle.watch")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """What a run writes into its results folder (the run contract, kept stable).
 
-- ``summary.json``: case, status ("ok" | "failed" with "error"), effects,
+- ``summary.json``: case, status ("ok" | "leaked": particles left the walls and the case
+  said to go on, ``particle.watch`` | "failed" with "error"), effects,
   effect_calls, effect_wall_time_s, steps, t_end, wall_time_s, particles,
   ranks, version, and per-program details.  Each program writes its own
   fragment ``.summary.<program>.json``; ``merge_summaries`` joins them.
@@ -237,11 +238,12 @@ def merge_summaries(out_dir: Path, programs: list[str], case: dict, extra: dict 
         path = fragment_path(out_dir, program)
         parts[program] = json.loads(path.read_text()) if path.is_file() else {
             "status": "failed", "error": f"the {program} program ended without writing its summary"}
-    failed = [p for p, s in parts.items() if s.get("status") != "ok"]
+    failed = [p for p, s in parts.items() if s.get("status") not in ("ok", "leaked")]
+    leaked = any(s.get("status") == "leaked" for s in parts.values())
     summary = {
         "case": case["case"]["name"],
         "case_file": case["_file"],
-        "status": "failed" if failed else "ok",
+        "status": "failed" if failed else "leaked" if leaked else "ok",
         "effects": [],
         "effect_calls": {},
         "effect_wall_time_s": {},

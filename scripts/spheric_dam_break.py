@@ -90,7 +90,8 @@ def run(spacing: float, end: float, out: Path, timeout: float | None) -> bool:
 
 def series(folder: Path) -> dict[str, np.ndarray]:
     with h5py.File(folder / "timeseries.h5", "r") as f:
-        return {name: f[name][...] for name in ("time",) + PLOTTED + ("particles_outside", "density_range")}
+        return {name: f[name][...] for name in ("time",) + PLOTTED + ("watch/outside_walls/fluid", "watch/density_ratio_min",
+                                                                     "watch/density_ratio_max")}
 
 
 def row(spacing: float, folder: Path, measured: dict) -> dict:
@@ -110,9 +111,9 @@ def row(spacing: float, folder: Path, measured: dict) -> dict:
                 "steps": summary["steps"], "t_end_s": summary["t_end"], "wall_time_s": summary["wall_time_s"],
                 "us_per_particle_step": 1e6 * summary["wall_time_s"] / (n * summary["steps"]),
                 "targets_met": f"{sum(met.values())}/{len(met)}",
-                "max_particles_outside": int(np.max(s["particles_outside"])),
-                "density_min": float(np.min(s["density_range"][:, 0])),
-                "density_max": float(np.max(s["density_range"][:, 1]))})
+                "max_particles_outside": int(np.max(s["watch/outside_walls/fluid"])),
+                "density_min": float(np.min(s["watch/density_ratio_min"])),
+                "density_max": float(np.max(s["watch/density_ratio_max"]))})
     out.update({k: v for k, v in errs.items() if k in COLUMNS})
     return out
 

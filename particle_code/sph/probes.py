@@ -170,43 +170,6 @@ class MaxSpeedProbe(_Probe):
         return float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v)))) if len(v) else 0.0
 
 
-class ParticlesOutsideProbe(_Probe):
-    """Fluid particles outside the walls (a count): those whose nearest wall sheet (found by
-    ``wall_weight`` this step, within the kernel support) lies at a negative signed distance,
-    and those outside the walls' bounding box.  A particle that leaves a closed container
-    crosses the support band, so it is counted from that step on while it stays within the band
-    or beyond the box."""
-
-    unit = "1"
-    doc = "fluid particles outside the walls"
-
-    def sample(self, state, t):
-        f = state.fluid
-        outside = np.zeros(f.count, bool)
-        wc = state.wall_sph
-        if wc is not None and "wall_distance" in f and len(wc.count) == f.count:
-            outside |= (wc.count > 0) & (f["wall_distance"].reshape(f.count, -1)[:, 0] < 0.0)
-        if state.walls is not None:
-            lo, hi = state.walls.vertices.min(axis=0), state.walls.vertices.max(axis=0)
-            outside |= np.any((f["position"] < lo) | (f["position"] > hi), axis=1)
-        return int(np.count_nonzero(outside))
-
-
-class DensityRangeProbe(_Probe):
-    """[min, max] of rho / rho0 over the fluid (a weakly compressible run stays within ~1 %)."""
-
-    unit = "1"
-    doc = "smallest and largest fluid density over the rest density"
-
-    def __init__(self, spec, case):
-        super().__init__(spec, case)
-        self.shape = (2,)
-
-    def sample(self, state, t):
-        rho = state.fluid["density"]
-        return np.array([rho.min(), rho.max()]) / state.fluid_constants.rho0 if len(rho) else np.ones(2)
-
-
 class KineticEnergyProbe(_Probe):
     """sum_a m_a |v_a|^2 / 2 (J) of the fluid."""
 
@@ -240,7 +203,5 @@ PROBE_KINDS = {
     "kinetic_energy": KineticEnergyProbe,
     "momentum": MomentumProbe,
     "energy_budget": EnergyBudgetProbe,
-    "particles_outside": ParticlesOutsideProbe,
-    "density_range": DensityRangeProbe,
     "overflow": OverflowProbe,
 }

@@ -30,7 +30,8 @@ REGION_SHAPES = {
 FLUID_FIELDS = {
     "rest_density": Float(default=1000.0, positive=True, unit="kg/m^3", doc="rho0"),
     "spacing": Float(positive=True, unit="m", doc="initial particle spacing dp"),
-    "smoothing_ratio": Float(default=1.3, positive=True, max=4.0, doc="h / dp"),
+    "smoothing_ratio": Float(default=1.3, min=0.5, max=4.0,
+                             doc="h / dp (below 0.5 a kernel support holds no neighbour at all)"),
     "kernel": Choice(default="wendland_c2", choices=tuple(KERNELS),
                      doc="smoothing kernel: Morris quintic spline (support 3h) or Wendland C2 (support 2h)"),
     "sound_speed": Float(default=None, positive=True, unit="m/s", doc="c0 of the Tait equation of state"),
@@ -57,8 +58,6 @@ PROBES = {
     "kinetic_energy": {},
     "momentum": {},
     "energy_budget": {},
-    "particles_outside": {},
-    "density_range": {},
     "overflow": {},
 }
 

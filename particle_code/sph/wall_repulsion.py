@@ -62,7 +62,7 @@ class WallRepulsion(Effect):
 
     name = "wall_repulsion"
     phase = "forces"
-    needs = ("fluid",)
+    needs = ("fluid", "walls")
     requires = ("fluid_neighbours",)
     parameters = {
         "distance": Float(default=0.5, positive=True, max=2.0, doc="range r0 as a fraction of dp"),

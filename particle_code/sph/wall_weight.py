@@ -70,7 +70,7 @@ class WallWeight(Effect):
 
     name = "wall_weight"
     phase = "density"
-    needs = ("fluid",)
+    needs = ("fluid", "walls")
     requires = ("fluid_neighbours",)
     parameters = {
         "curvature": Bool(default=True, doc="correct the weights for the walls' Meyer mean curvature"),

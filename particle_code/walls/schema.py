@@ -141,9 +141,30 @@ def check_case(case: dict, file) -> None:
                                                       "(the FEM program sends this wall)")
         if shape == "file":
             try:
-                shapes.from_file(w["path"], flip_normals=w["flip_normals"], scale=w["scale"])
+                mesh = shapes.from_file(w["path"], flip_normals=w["flip_normals"], scale=w["scale"])
             except ValueError as err:
                 raise CaseError(file, f"{key}.path", str(err)) from None
+            _check_file_mesh(mesh, walls, f"{key}.path", file)
+
+
+def _check_file_mesh(mesh: WallMesh, walls: list, key: str, file) -> None:
+    """A file's triangles: none degenerate, and closed (but for an open top) when the file is the
+    case's only container."""
+    size = float(np.ptp(mesh.vertices, axis=0).max())
+    flat = np.flatnonzero(mesh.cell_area <= 1e-12 * size * size)
+    if len(flat):
+        corner = np.round(mesh.vertices[mesh.cells[flat[0], 0]], 6).tolist()
+        raise CaseError(file, key, f"{len(flat)} degenerate triangles (zero area; the first has a corner at "
+                                   f"{corner} m): the normal and the distance are undefined there; clean the mesh")
+    if all(w["shape"] == "file" for w in walls):
+        top = mesh.vertices[:, 2].max() - 1e-9 * size
+        rim = mesh.edges[mesh.edge_cell_count == 1]
+        below = rim[(mesh.vertices[rim, 2] < top).any(axis=1)]
+        if len(below):
+            at = np.round(mesh.vertices[below[0]].mean(axis=0), 6).tolist()
+            raise CaseError(file, key, f"the surface is not closed: {len(below)} edges below its top belong to one "
+                                       f"triangle only (a hole, e.g. at {at} m); only the top may be open when "
+                                       "the file is the case's container")
 
 
 def _entry_mesh(w: dict) -> WallMesh | None:

@@ -98,7 +98,7 @@ def test_rigid_tank_early_force_follows_potential_theory(short_runs):
     with h5py.File(short_runs["rigid"] / "timeseries.h5") as f:
         t = f["time"][()]
         force = f["tank_force"][()][:, 0]
-        outside = f["particles_outside"][()]
+        outside = f["watch/outside_walls/fluid"][()]
     window = (t > 0.25) & (t <= 0.35)
     a_g = np.where(t > exc["start"], exc["amplitude"][0] * np.sin(2 * np.pi * (t - exc["start"]) / exc["period"]), 0)
     region = case["fluid"]["regions"][0]
@@ -216,9 +216,8 @@ def test_roof_impacts_stay_stable(impact_runs, dp):
     assert s["status"] == "ok"  # no NaN: the run's own finite checks
     assert impacts["impact_count"] >= 5
     with h5py.File(impact_runs[dp] / "timeseries.h5") as f:
-        assert f["particles_outside"][()].max() == 0
-        density = f["density_range"][()]
-        assert density[:, 0].min() > 0.9 and density[:, 1].max() < 1.1
+        assert f["watch/outside_walls/fluid"][()].max() == 0
+        assert f["watch/density_ratio_min"][()].min() > 0.9 and f["watch/density_ratio_max"][()].max() < 1.1
         assert np.all(np.isfinite(f["p_roof_wall"][()]))
     # what the fluid's effects booked accounts for its energy change (the integration residual)
     assert abs(budget["fluid_integration_residual_J"]) < 0.05 * budget["input_work_J"]

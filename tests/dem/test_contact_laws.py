@@ -116,15 +116,15 @@ def test_hertz_head_on_max_overlap():
 
 
 def test_fixed_time_step_above_limit_is_refused():
-    from particle_code.program import SimulationFailed
+    from scene.schema import CaseError
 
     case = make_case({"materials": [material()],
                       "spheres": [{"position": [0.0, 0.0, 0.0], "radius": R, "material": "m"}]},
                      {"grain_neighbours": {}, "linear_spring_dashpot": {}, "dem_integrator": {}},
                      end=1e-3, dt=1e-2)
-    sim = simulation(case)
-    with pytest.raises(SimulationFailed, match="stability limit"):
-        sim.run()
+    with pytest.raises(CaseError, match=r"time.dt: 0.01 s exceeds the stability limit .* linear_spring_dashpot"):
+        simulation(case)  # refused at set-up, before a step
     # the default step is cfl * sqrt(m/k)
     case["time"]["dt"] = None
+    sim = simulation(case)
     assert sim.time_step() == pytest.approx(0.25 * math.sqrt(M / K))

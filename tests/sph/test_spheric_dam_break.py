@@ -75,7 +75,8 @@ def test_errors_of_the_measurement_shifted_and_raised():
 
 def _series(out):
     with h5py.File(out / "timeseries.h5", "r") as f:
-        return {k: f[k][...] for k in ("time", "P1", "H2", "H4", "particles_outside", "density_range")}
+        return {k: f[k][...] for k in ("time", "P1", "H2", "H4", "watch/outside_walls/fluid",
+                                                 "watch/density_ratio_min", "watch/density_ratio_max")}
 
 
 def test_coarse_dam_break_stays_in_the_tank_and_hits_the_box(tmp_path):
@@ -87,9 +88,9 @@ def test_coarse_dam_break_stays_in_the_tank_and_hits_the_box(tmp_path):
     errs = spheric.errors(s)
     print(f"{summary['particles']['fluid']} particles, {summary['steps']} steps, {summary['wall_time_s']:.0f} s; "
           f"P1 peak {errs['P1_peak_Pa']:.0f} Pa at {errs['P1_peak_time_s']:.3f} s; density "
-          f"{s['density_range'][:, 0].min():.3f}..{s['density_range'][:, 1].max():.3f}")
-    assert s["particles_outside"].max() == 0
-    assert s["density_range"][:, 0].min() > 0.9 and s["density_range"][:, 1].max() < 1.1
+          f"{s['watch/density_ratio_min'].min():.3f}..{s['watch/density_ratio_max'].max():.3f}")
+    assert s["watch/outside_walls/fluid"].max() == 0
+    assert s["watch/density_ratio_min"].min() > 0.9 and s["watch/density_ratio_max"].max() < 1.1
     assert errs["P1_peak_Pa"] > 1000.0            # the front reached the box
 
 
@@ -111,5 +112,5 @@ def test_dam_break_against_the_experiment(tmp_path):
     s = _series(out)
     errs = spheric.errors(s)
     print(errs)
-    assert s["particles_outside"].max() == 0
+    assert s["watch/outside_walls/fluid"].max() == 0
     assert spheric.met(errs) == {k: True for k in spheric.TARGETS}
