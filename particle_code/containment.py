@@ -13,13 +13,18 @@ away.  The containers a case declares are known from its parameters alone:
 
 A point (a sphere: the whole ball) is inside the walls when it is inside at least one container (a particle
 wall ``block`` or an ``outside`` wall is an obstacle in it, not a container).
-When a case has a wall whose inside is not known from its parameters (``file``,
-``fem_interface``) or no container at all (a periodic channel), nothing is
-checked.  Points are the fluid's initial lattice (``sph.setup.region_points``),
-the ``[[granular.spheres]]`` (each with its radius: a sphere cutting a wall is
-refused too), the corners of the ``[[granular.lattice]]`` boxes, and the points of
-the ``pressure`` and ``water_height`` probes; on a periodic
-axis a point is taken modulo the period.  Tolerance: 1e-9 m.
+When the walls hold a shape these parameters do not describe -- a ``file``, an obstacle
+(``domain = "outside"``) -- the points are also tested against the wall surface itself
+(``watch.WallParity``: ray parity over the merged wall mesh; a probe point within 1e-9 m of
+a wall, a gauge's foot on the floor, counts as inside).  The ``fem_interface`` wall comes
+from the FEM program at run time: a case with one is not checked here (the run's watch
+counts what leaks).  Points are the fluid's initial lattice
+(``sph.setup.region_points``; a region that holds none is refused too), the
+``[[granular.spheres]]`` (each with its radius: a sphere cutting a wall is refused too), the
+corners of the ``[[granular.lattice]]`` boxes, the reference points of clumps and blocks
+(their extent is not checked), and the points of the ``pressure`` and ``water_height``
+probes; on a periodic axis a point is taken modulo the period.  Tolerance: 1e-9 m.  Wall
+files whose normals point away from the fluid are refused (``_check_normals``).
 """
 from __future__ import annotations
 
@@ -151,6 +156,11 @@ def _points(case: dict):
                             for c in range(8)], float)
         yield (f"granular.lattice[{i}]", corners, 0.0,
                lambda out, b=box: f"the box {list(b['box_min'])} .. {list(b['box_max'])} m reaches outside the walls")
+    for kind in ("clumps", "blocks"):
+        for i, body in enumerate(grains.get(kind, [])):
+            yield (f"granular.{kind}[{i}].position", np.array([body["position"]], float), 0.0,
+                   lambda out, b=body: f"the body's reference point {list(b['position'])} m lies outside the walls "
+                   "(or inside an obstacle)")
     for i, probe in enumerate(case.get("probes") or []):
         if probe["kind"] in ("pressure", "water_height") and probe.get("point") is not None:
             yield (f"probes[{i}].point", np.array([probe["point"]], float), 0.0,
@@ -191,7 +201,7 @@ def check_case(case: dict, file: str | None) -> None:
             out |= by_mesh
         if out.any():
             raise CaseError(file, key, say(out))
-    if mesh is not None and fluid is not None:
+    if mesh is not None and fluid is not None and any(w["shape"] == "file" for w in case["walls"]):
         _check_normals(case, mesh, file)
 
 

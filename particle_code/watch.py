@@ -1,7 +1,8 @@
 """A run watches itself: particles outside the walls, the fluid's density range, non-finite values.
 
 Sampled with the probes (at every probe sample; in a coupled run every coupling
-step) into ``timeseries.h5`` under ``watch/`` and summed up in ``summary.json``
+step), measured anew at most every ``RunWatch.EVERY`` = 20 steps and held in between,
+into ``timeseries.h5`` under ``watch/`` and summed up in ``summary.json``
 (``particle.watch``):
 
 - ``watch/outside_walls/<set>``: fluid particles and grains (their centres) past
@@ -229,6 +230,9 @@ class RunWatch:
     """What the run checks on itself at every sample; ``report()`` is the summary's ``watch``."""
 
     SETS = ("fluid", "grains")
+    # A measurement costs 3-25 % of a step (bench_watch.py); where probes sample every step it is
+    # made every EVERY steps and held between (a leak is seen at most EVERY steps late).
+    EVERY = 20
 
     def __init__(self, case: dict, state):
         spec = case.get("watch") or {}  # (a case dict built in code may leave the section out)
@@ -255,6 +259,7 @@ class RunWatch:
             self.margin = -0.5 * case["fluid"]["spacing"] if case.get("fluid") else 0.0
         self.rho0 = None if state.fluid_constants is None else state.fluid_constants.rho0
         self.samples = 0
+        self.held = None  # (step, values) of the last measurement
         self.outside_max = dict.fromkeys(self.kinds, 0)
         self.outside_last = dict.fromkeys(self.kinds, 0)
         self.first_leak = None
@@ -283,7 +288,16 @@ class RunWatch:
 
     def sample(self, state, comm=None, owned=None) -> dict:
         """This sample's values (collective with ``comm``: the ranks' shares added; ``owned(pset)``
-        the mask of the rows a rank owns)."""
+        the mask of the rows a rank owns); computed anew once ``EVERY`` steps have passed since
+        the last time, else the last values again."""
+        if self.held is not None and state.steps - self.held[0] < self.EVERY:
+            return self.held[1]
+        out = self.measure(state, comm, owned)
+        self.held = (state.steps, out)
+        return out
+
+    def measure(self, state, comm=None, owned=None) -> dict:
+        """Count, record and judge now (``sample`` without the hold)."""
         values, where = {}, {}
         for kind in self.kinds:
             pset = state.particle_set(kind)

@@ -5,9 +5,10 @@
 For shipped cases at their own resolution (and the SPHERIC dam break at two): the
 particle count, the wall cells, the time of one watch sample (particles outside the
 walls by ray parity or the containers, the density range, non-finite values), the
-time of one step, and their ratio.  A run samples the watch at every probe sample
-(``[output] probe_interval``), so the ratio is its cost where probes are sampled
-every step; the column lists are rebuilt only when walls move.
+time of one step, and their ratio: what a measurement costs.  A run measures at
+most every ``RunWatch.EVERY`` = 20 steps (the probe samples in between hold the last
+values), so its cost in a run is at most a twentieth of the ratio; the column lists
+are rebuilt only when walls move.
 """
 from __future__ import annotations
 
@@ -28,16 +29,16 @@ def main() -> None:
     from particle_code.program import Simulation
     from scene.case import load_case
 
-    print("| case | particles | wall cells | against | watch sample (ms) | step (ms) | sample / step |")
+    print("| case | particles | wall cells | against | one measurement (ms) | step (ms) | measurement / step |")
     print("|---|---|---|---|---|---|---|")
     for name, sets in CASES:
         case = load_case(ROOT / "cases" / f"{name}.toml", sets)
         sim = Simulation(case)
         sim.advance()
-        sim.watch.sample(sim.state)  # compiled, column lists made
+        sim.watch.measure(sim.state)  # compiled, column lists made
         start = time.perf_counter()
         for _ in range(args.repeat):
-            sim.watch.sample(sim.state)
+            sim.watch.measure(sim.state)
         sample = (time.perf_counter() - start) / args.repeat
         start = time.perf_counter()
         for _ in range(args.repeat):

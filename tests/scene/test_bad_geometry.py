@@ -88,6 +88,9 @@ ROWS = [
      "\n" + OBSTACLE.format(lo="0.1, 0.0, 0.0", hi="0.14, 0.03, 0.05")
      + '\n[[granular.spheres]]\nposition = [0.12, 0.015, 0.02]\nradius = 0.004\nmaterial = "{material}"\n',
      "granular.spheres[0].position"),
+    ("block_outside_the_walls", "dem_granular_collapse", lambda d: [],
+     '\n[effects.block_contact]\n[[granular.blocks]]\nposition = [0.5, 0.015, 0.05]\nsize = [0.02, 0.02, 0.02]\nmaterial = "{material}"\n',
+     "granular.blocks[0].position"),
     ("dt_above_the_sound_speed_limit", "sph_ww_hydrostatic_box_3d", lambda d: [("end = 0.5", "end = 0.5\ndt = 5e-3")],
      "", "time.dt"),
     ("dt_above_the_contact_limit", "dem_granular_collapse", lambda d: [("end = 0.4", "end = 0.4\ndt = 1e-2")], "",

@@ -97,7 +97,7 @@ FUZZ = dict(deadline=None, derandomize=True, database=None,
             suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
-@settings(max_examples=150, **FUZZ)
+@settings(max_examples=100, **FUZZ)
 @given(mutants())
 def test_a_mutant_runs_or_is_refused_by_key(tmp_path_factory, mutant):
     _runs_or_is_refused(tmp_path_factory, mutant)

@@ -86,9 +86,10 @@ def test_a_run_counts_what_is_outside_and_its_density_range():
     fluid["density"][7] = 1.3 * sim.state.fluid_constants.rho0
     fluid["velocity"][9, 0] = np.nan
     with pytest.raises(LeakError, match=r"5 fluid particles are outside the wall surface .* at step 0"):
-        sim.watch.sample(sim.state)
+        sim.watch.measure(sim.state)
+    assert sim.watch.sample(sim.state) is values  # within 20 steps: the last measurement held
     sim.watch.leak, sim.watch.first_leak = "report", None
-    values = sim.watch.sample(sim.state)
+    values = sim.watch.measure(sim.state)
     assert values["watch/outside_walls/fluid"] == 5
     assert values["watch/density_ratio_max"] == pytest.approx(1.3, rel=1e-12)
     assert values["watch/non_finite"] == 1

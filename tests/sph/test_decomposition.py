@@ -42,9 +42,11 @@ def test_two_ranks_repartitioned(runs):
 
 
 def test_probe_histories_equal(runs):
-    with h5py.File(runs[1] / "timeseries.h5") as one:
-        names = list(one)
-    assert {"p_wall_foot", "right_wall_force", "kinetic_energy"} <= set(names)
+    names = []
+    with h5py.File(runs[1] / "timeseries.h5") as one:  # every dataset, those in groups (watch/) too
+        one.visititems(lambda n, d: names.append(n) if isinstance(d, h5py.Dataset) else None)
+    assert {"p_wall_foot", "right_wall_force", "kinetic_energy", "watch/outside_walls/fluid",
+            "watch/density_ratio_max"} <= set(names)
     assert_same_histories(runs[1], runs[2], names)
 
 

@@ -12,6 +12,8 @@
 """
 from __future__ import annotations
 
+import tomllib
+
 import h5py
 import numpy as np
 import pytest
@@ -102,10 +104,12 @@ def _case_text():
 
 def test_an_energy_budget_with_overflow_is_refused_by_name(tmp_path):
     path = tmp_path / "bad.toml"
-    path.write_text(_case_text() + '\n[[probes]]\nname = "energy"\nkind = "energy_budget"\n')
+    text = _case_text()
+    path.write_text(text + '\n[[probes]]\nname = "energy"\nkind = "energy_budget"\n')
     with pytest.raises(CaseError) as err:
         load_case(path)
-    assert err.value.key == "probes[5].kind" and "keeps its mass" in err.value.message
+    appended = len(tomllib.loads(text)["probes"])  # the index of the probe added last
+    assert err.value.key == f"probes[{appended}].kind" and "keeps its mass" in err.value.message
 
 
 def test_an_overflow_probe_without_the_effect_is_refused_by_name(tmp_path):
