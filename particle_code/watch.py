@@ -8,10 +8,11 @@ into ``timeseries.h5`` under ``watch/`` and summed up in ``summary.json``
 - ``watch/outside_walls/<set>``: fluid particles and grains (their centres) past
   the wall surface.  Against triangle-patch walls (``[[walls]]``, files and the
   FEM interface included) a point is inside when a ray from it straight down
-  crosses the walls an odd number of times (``WallParity``): exact for a
-  closed container and for an open-top one (a point above the rim still sees the
-  floor once), and an obstacle inside the container (``domain = "outside"``)
-  adds two crossings, so a point inside the obstacle counts as outside.  Without
+  crosses the containers' walls an odd number of times (``WallParity``): exact for
+  a closed container and for an open-top one (a point above the rim still sees the
+  floor once); and outside when a ray from it straight up crosses an obstacle's
+  (``domain = "outside"``) an odd number of times, which holds also for an
+  obstacle open at its base standing on the floor.  Without
   triangle walls, the containers of the particle walls (``containment``) decide, a
   particle counting as outside once past the first row of wall particles (half a
   spacing behind the container's face).
@@ -245,6 +246,7 @@ class RunWatch:
             self.period = np.asarray(fluid["periodic_length"], float)
         self.kinds = [k for k in self.SETS if state.particle_set(k) is not None]
         self.containers = None
+        self.margin = 0.0
         self.obstacles = obstacle_regions(case)
         self.parity = None  # WallParity of the walls where they are now
         if state.walls is not None and len(state.walls.cells):

@@ -9,6 +9,8 @@ Every row must end with exit code 2, the key named on stderr and no results fold
 """
 from __future__ import annotations
 
+import warnings
+
 import meshio
 import numpy as np
 import pytest
@@ -40,7 +42,9 @@ def _stl(path, mesh, drop=None, flip=False, degenerate=False):
     if degenerate:  # three points on a line, away from the rest
         v = np.concatenate([v, [[0.3, 0.3, 0.3], [0.31, 0.3, 0.3], [0.32, 0.3, 0.3]]])
         c = np.concatenate([c, [[len(v) - 3, len(v) - 2, len(v) - 1]]])
-    meshio.write(path, meshio.Mesh(v, [("triangle", c)]), binary=False)
+    with warnings.catch_warnings():  # meshio's normal of the zero-area triangle divides by zero
+        warnings.simplefilter("ignore", RuntimeWarning)
+        meshio.write(path, meshio.Mesh(v, [("triangle", c)]), binary=False)
 
 
 def _box(open_top=True):
