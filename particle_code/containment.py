@@ -21,8 +21,9 @@ from the FEM program at run time: a case with one is not checked here (the run's
 counts what leaks).  Points are the fluid's initial lattice
 (``sph.setup.region_points``; a region that holds none is refused too), the
 ``[[granular.spheres]]`` (each with its radius: a sphere cutting a wall is refused too), the
-corners of the ``[[granular.lattice]]`` boxes, the reference points of clumps and blocks
-(their extent is not checked), and the points of the ``pressure`` and ``water_height``
+corners of the ``[[granular.lattice]]`` boxes, the corners of blocks and the member spheres of
+clumps where the orientation puts them (a clump given by its overall size: its reference
+point), and the points of the ``pressure`` and ``water_height``
 probes; on a periodic axis a point is taken modulo the period.  Tolerance: 1e-9 m.  Wall
 files whose normals point away from the fluid are refused (``_check_normals``).
 """
@@ -158,14 +159,36 @@ def _points(case: dict):
                lambda out, b=box: f"the box {list(b['box_min'])} .. {list(b['box_max'])} m reaches outside the walls")
     for kind in ("clumps", "blocks"):
         for i, body in enumerate(grains.get(kind, [])):
-            yield (f"granular.{kind}[{i}].position", np.array([body["position"]], float), 0.0,
-                   lambda out, b=body: f"the body's reference point {list(b['position'])} m lies outside the walls "
-                   "(or inside an obstacle)")
+            pts, margin = _body_points(body)
+            yield (f"granular.{kind}[{i}]", pts, margin,
+                   lambda out, pts=pts: f"{int(out.sum())} of its {len(pts)} corners or member spheres are not wholly "
+                   f"inside the walls (the first at {np.round(pts[out][0], 6).tolist()} m)")
     for i, probe in enumerate(case.get("probes") or []):
         if probe["kind"] in ("pressure", "water_height") and probe.get("point") is not None:
             yield (f"probes[{i}].point", np.array([probe["point"]], float), 0.0,
                    lambda out, p=probe: f"{list(p['point'])} m lies outside the walls (or inside an obstacle); "
                    "a probe there records nothing")
+
+
+def _body_points(body: dict) -> tuple[np.ndarray, np.ndarray | float]:
+    """A clump's member spheres (centres, radii) or a block's corners (margin 0), in the world
+    (m); the reference point alone for a clump given by its overall size."""
+    from .dem.bodies import rotation_matrix_np
+
+    q = np.asarray(body["orientation"], float)
+    rotation = rotation_matrix_np(q / np.linalg.norm(q))
+    origin = np.asarray(body["position"], float)
+    if "size" in body:  # a block
+        if body["shape"] == "box":
+            half = 0.5 * np.asarray(body["size"], float)
+            local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        else:
+            local = np.asarray(body["vertices"], float).reshape(-1, 3)
+        return origin + local @ rotation.T, 0.0
+    if body["shape"] == "members" and body["members"]:
+        local = np.array([m["offset"] for m in body["members"]], float)
+        return origin + local @ rotation.T, np.array([m["radius"] for m in body["members"]], float)
+    return origin[None, :], 0.0
 
 
 def check_case(case: dict, file: str | None) -> None:
@@ -198,6 +221,8 @@ def check_case(case: dict, file: str | None) -> None:
             by_mesh = parity.outside(x)
             if key.startswith("probes") and by_mesh.any():  # a gauge's foot on the floor is on the wall
                 by_mesh &= distance_to_walls(x, mesh.vertices, mesh.cells) > TOL
+            if np.any(margin):  # spheres: the whole ball, not only its centre
+                by_mesh |= distance_to_walls(x, mesh.vertices, mesh.cells) < margin - TOL
             out |= by_mesh
         if out.any():
             raise CaseError(file, key, say(out))

@@ -94,7 +94,11 @@ ROWS = [
      "granular.spheres[0].position"),
     ("block_outside_the_walls", "dem_granular_collapse", lambda d: [],
      '\n[effects.block_contact]\n[[granular.blocks]]\nposition = [0.5, 0.015, 0.05]\nsize = [0.02, 0.02, 0.02]\nmaterial = "{material}"\n',
-     "granular.blocks[0].position"),
+     "granular.blocks[0]"),
+    ("clump_member_through_the_floor", "dem_granular_collapse", lambda d: [],
+     '\n[[granular.clumps]]\nposition = [0.05, 0.015, 0.02]\nmaterial = "{material}"\n'
+     '[[granular.clumps.members]]\noffset = [0.0, 0.0, 0.0]\nradius = 0.004\n'
+     '[[granular.clumps.members]]\noffset = [0.0, 0.0, -0.018]\nradius = 0.004\n', "granular.clumps[0]"),
     ("dt_above_the_sound_speed_limit", "sph_ww_hydrostatic_box_3d", lambda d: [("end = 0.5", "end = 0.5\ndt = 5e-3")],
      "", "time.dt"),
     ("dt_above_the_contact_limit", "dem_granular_collapse", lambda d: [("end = 0.4", "end = 0.4\ndt = 1e-2")], "",
