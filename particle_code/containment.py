@@ -227,20 +227,17 @@ def check_case(case: dict, file: str | None) -> None:
         if out.any():
             raise CaseError(file, key, say(out))
     if mesh is not None and fluid is not None and any(w["shape"] == "file" for w in case["walls"]):
-        _check_normals(case, mesh, file)
+        fluid_points = np.concatenate([pts for key, pts, _, _ in items if key.startswith("fluid.regions")])
+        _check_normals(case, mesh, fluid_points, file)
 
 
-def _check_normals(case: dict, mesh, file) -> None:
+def _check_normals(case: dict, mesh, pts: np.ndarray, file) -> None:
     """The normals of each file wall point to the fluid: the fluid's initial particles within two
     spacings of it lie on its positive side (``walls.query.nearest``)."""
-    from .sph.setup import region_points
     from .walls.query.bins import build_wall_bins
     from .walls.query.nearest import nearest_wall
 
-    fluid = case["fluid"]
-    dim = case["case"]["dimension"]
-    pts = np.concatenate([region_points(r, dim, fluid["spacing"]) for r in fluid["regions"]])
-    hits = nearest_wall(pts, mesh, build_wall_bins(mesh, 2.0 * fluid["spacing"]))
+    hits = nearest_wall(pts, mesh, build_wall_bins(mesh, 2.0 * case["fluid"]["spacing"]))
     for i, w in enumerate(case["walls"]):
         if w["shape"] != "file":
             continue
