@@ -18,6 +18,7 @@ class ParticleSet:
         self.dim = int(dim)
         self.arrays: dict[str, np.ndarray] = {}
         self.units: dict[str, str] = {}
+        self.origins: dict[str, np.ndarray] = {}   # see follow_rows
 
     def add(self, name: str, components: int | str = 1, dtype=np.float64, fill=0.0, unit: str = "") -> np.ndarray:
         """Allocate field ``name`` (``components`` per particle, ``"dim"`` for vectors) unless present."""
@@ -43,9 +44,18 @@ class ParticleSet:
         return name in self.arrays
 
     def permute(self, order: np.ndarray) -> None:
-        """Reorder every field by ``order`` (e.g. cell order, for memory locality)."""
+        """Reorder every field by ``order`` (e.g. cell order, for memory locality), or keep the
+        subset of rows it lists (particles removed)."""
         for name, a in self.arrays.items():
             self.arrays[name] = np.ascontiguousarray(a[order])
+        for name, origin in self.origins.items():
+            self.origins[name] = origin[order]
+
+    def follow_rows(self, name: str) -> None:
+        """Follow the rows from now on: after later ``permute`` calls, ``origins[name][i]`` is the
+        row that particle i has now (why: per-particle data kept outside the set, such as wall
+        candidate lists, stay valid across the neighbour sort).  A new set has no origins."""
+        self.origins[name] = np.arange(self.count)
 
     def allocate(self, declared: dict[str, int | str]) -> None:
         for name, components in declared.items():

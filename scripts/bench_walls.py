@@ -1,8 +1,11 @@
-"""Timing of the wall queries (not a test): python tests/walls/bench_walls.py [threads [bin_size/cutoff]]
+"""Timing of the wall queries (not a test): python scripts/bench_walls.py [threads [bin_size/cutoff]]
 
 1e5 particles filling an upright cylindrical tank of ~1e4 triangles, cutoff 3h
 (h = 1.3 dp), as the SPH wall terms would query it every step; and DEM spheres
-of radius dp/2 against the same walls.
+of radius dp/2 against the same walls.  The nearest-wall query runs over the
+bins and over each particle's wall candidates (the cells within the cutoff + a
+skin, ``walls.query.candidates``; listing them costs one bin scan), for the
+skins the SPH wall weights may use.
 """
 import sys
 import time
@@ -11,7 +14,7 @@ import numba
 import numpy as np
 
 from particle_code.walls import shapes
-from particle_code.walls.query import build_wall_bins, nearest_wall, sphere_contacts
+from particle_code.walls.query import build_wall_bins, nearest_wall, sphere_contacts, wall_candidates
 
 
 def best_of(f, n=5):
@@ -50,6 +53,15 @@ def main():
     print(f"build_wall_bins {t_bins * 1e3:.1f} ms; nearest_wall {t_nw * 1e3:.1f} ms "
           f"({n / t_nw:.3g} particles/s, {np.mean(hits.cell >= 0):.1%} within cutoff); "
           f"sphere_contacts {t_sc * 1e3:.1f} ms ({len(c.sphere)} contacts)")
+    print("| candidate skin / cutoff | cells per particle | listing (ms) | nearest_wall (ms) | vs the bins |")
+    print("|---|---|---|---|---|")
+    for skin in (0.1, 0.25, 0.5):
+        reach = np.full(n, (1 + skin) * cutoff)
+        cbins = build_wall_bins(tank, (1 + skin) * cutoff, bin_size=frac * (1 + skin) * cutoff)
+        t_list = best_of(lambda: wall_candidates(pos, reach, tank, cbins))
+        cand = wall_candidates(pos, reach, tank, cbins)
+        t_c = best_of(lambda: nearest_wall(pos, tank, cbins, cutoff, cand))
+        print(f"| {skin:g} | {cand.per_sphere:.1f} | {t_list * 1e3:.1f} | {t_c * 1e3:.1f} | {t_nw / t_c:.2f}x |")
 
 
 if __name__ == "__main__":

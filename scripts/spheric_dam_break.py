@@ -5,8 +5,8 @@
                                         [--timeout SECONDS]
 
 Runs ``cases/spheric_dam_break.toml`` through ``scripts/run`` once per fluid spacing
-(the tank's triangles at the fluid spacing, the box's at half of it, the transducers'
-radius 3 spacings), into ``OUT/dp<spacing>/``; a run whose
+(the box's triangles at half of it, the transducers' radius 3 spacings; the tank's
+flat faces keep the case's 0.5 m triangles), into ``OUT/dp<spacing>/``; a run whose
 ``summary.json`` says ok for the same end time is not run again.  Then:
 
 - ``OUT/spheric_dam_break.png``: P1, P3, P5, P7 and H1-H4 computed (one line per
@@ -51,7 +51,7 @@ TRANSDUCER_RADIUS = 3.0  # in fluid spacings: what averages the particles' latti
 
 
 def overrides(spacing: float, end: float) -> list[str]:
-    return ([f"fluid.spacing={spacing:g}", f"walls[0].spacing={spacing:g}", f"walls[1].spacing={spacing / 2:g}",
+    return ([f"fluid.spacing={spacing:g}", f"walls[1].spacing={spacing / 2:g}",
              f"time.end={end:g}"]
             + [f"probes[{k}].radius={TRANSDUCER_RADIUS * spacing:g}" for k in range(TRANSDUCERS)])
 

@@ -15,7 +15,7 @@ lets the contact laws write one force per pair and every grain gather its own
 sum without races.  Pairs of the same rigid body and the corner spheres of
 polyhedral blocks (``block_corner``) are never listed.  At each rebuild the wall
 contact lists each grain's wall cells within r_i + s as well
-(``wall_contact.WallCandidateList``, which follows ``builds``).
+(``walls.query.WallCandidateList``, which follows ``builds``).
 """
 from __future__ import annotations
 

@@ -45,10 +45,9 @@ from scene.effects import Effect, register
 from scene.schema import Float, Text
 
 from .laws import H_DELTA, HISTORY_WIDTH, contact_law, contact_release, contact_response
-from .neighbours import max_displacement
 from ..walls.loads import scatter_contact_reactions
 from ..walls.loads import wall_loads as wall_vertex_loads
-from ..walls.query import build_wall_bins, candidate_contacts, refresh_wall_bins, wall_candidates
+from ..walls.query import WallCandidateList, build_wall_bins, candidate_contacts, refresh_wall_bins
 
 
 @njit(cache=True)
@@ -165,47 +164,6 @@ def group_starts(sphere) -> np.ndarray:
     return np.concatenate(([0], cut, [len(sphere)])).astype(np.int64)
 
 
-class WallCandidateList:
-    """Each grain's wall candidates (``walls.query.WallCandidates``: the cells within r_i + skin), kept
-    with the Verlet pair list (see the module doc for when they are complete)."""
-
-    def __init__(self, skin: float):
-        self.skin = float(skin)      # m
-        self.lists = None            # walls.query.WallCandidates
-        self.ref = None              # (N, 3) m, grain positions when they were made
-        self.ref_vertices = None     # (V, 3) m, wall vertices then
-        self.wall_moved = 0.0        # m, the largest wall-vertex displacement since
-        self.synced = False          # made at a pair-list build (its rebuild test bounds the grains' motion)
-        self.pairs_seen = -1         # the pair list's build count then
-        self.builds = 0
-        self._seen = None            # the vertex array wall_moved was computed for
-
-    def stale(self, pos, mesh, pairs) -> bool:
-        """True if the lists may miss a cell some grain touches now, or the pair list was rebuilt."""
-        if self.lists is None or self.lists.n_cells != mesh.n_cells or len(self.ref) != len(pos):
-            return True
-        if pairs is not None and pairs.builds != self.pairs_seen:
-            return True
-        if mesh.vertices is not self._seen:
-            # move_to installs a new vertex array: only then can the wall have moved (an O(V) check)
-            self._seen = mesh.vertices
-            self.wall_moved = float(np.sqrt(((mesh.vertices - self.ref_vertices) ** 2).sum(1).max(initial=0.0)))
-        if self.synced and self.wall_moved == 0.0:
-            return False             # grains moved < skin/2 since: the pair list is not stale
-        return max_displacement(pos, self.ref) + self.wall_moved > self.skin
-
-    def build(self, pos, radius, mesh, bins, pairs):
-        self.lists = wall_candidates(pos, radius + self.skin, mesh, bins)
-        self.ref = pos.copy()
-        self.ref_vertices = mesh.vertices.copy()
-        self._seen = mesh.vertices
-        self.wall_moved = 0.0
-        self.pairs_seen = -1 if pairs is None else pairs.builds
-        self.synced = (pairs is not None and pairs.ref is not None and 0.5 * pairs.skin <= self.skin
-                       and np.array_equal(pos, pairs.ref))
-        self.builds += 1
-
-
 class WallContactList:
     """Persistent sphere-feature contacts of one mesh, with their springs and last forces."""
 
@@ -312,8 +270,13 @@ class SphereWallContact(Effect):
             self.bins = refresh_wall_bins(self.bins, mesh)
         self._vertices = mesh.vertices
         pos, radius = g["position"], g["radius"]
-        if self.candidates.stale(pos, mesh, g.dem.pairs):
-            self.candidates.build(pos, radius, mesh, self.bins, g.dem.pairs)
+        pairs = g.dem.pairs
+        builds = None if pairs is None else pairs.builds
+        if self.candidates.stale(pos, mesh, builds):
+            # made at a pair-list build whose rebuild test keeps the grains within skin/2: synced
+            synced = (pairs is not None and pairs.ref is not None and 0.5 * pairs.skin <= self.candidates.skin
+                      and np.array_equal(pos, pairs.ref))
+            self.candidates.build(pos, radius, mesh, self.bins, builds, synced)
         hits = candidate_contacts(pos, radius, mesh, self.bins, self.candidates.lists)
         law_code, table, no_tension = g.dem.law
         c = self.contacts

@@ -27,18 +27,18 @@ import numpy as np
 from numba import njit, prange
 
 from ..walls.geometry import smoothing_group_normals
-from ..walls.query.bins import bin_of, build_wall_bins, refresh_wall_bins
+from ..walls.query.bins import build_wall_bins, refresh_wall_bins
+from ..walls.query.candidates import WallCandidateList
 from ..walls.query.cells import closest_point_on_cell
-from ..walls.query.nearest import nearest_wall
+from ..walls.query.nearest import nearest_wall, query_rows
 from .neighbour_search import context
 
 MAX_SHEETS = 3   # a box corner in 3D has three walls
 
 
 @njit(cache=True, parallel=True)
-def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, lo, bin_size, nb, bin_start, bin_cells,
-                cutoff, crease_cos, gap, d1, n1, q1, c1, vw1,
-                dist, normal, cell, bary, wvel, count):
+def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, rows, list_start, list_cells, cutoff,
+                crease_cos, gap, d1, n1, q1, c1, vw1, dist, normal, cell, bary, wvel, count):
     """Wall sheets of each particle (up to S): the nearest wall point, then concave creases.
 
     Sheet 0 is the nearest wall point (d1, n1, q1, c1, vw1 from
@@ -49,8 +49,10 @@ def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, lo, bin_size
     (q_k - q_c) . n_c > gap): a concave edge or corner (a tank's floor and side
     wall).  Convex creases (the edge of an obstacle) do not qualify: there the
     region behind the wall is smaller than behind one sheet and the nearest
-    point alone is used.  Writes dist (N, S) m signed, normal (N, S, dim),
-    cell (N, S), bary (N, S, 3), wvel (N, S, dim) m/s, count (N,).
+    point alone is used.  Particle i scans list_cells[list_start[b]:list_start[b + 1]],
+    b = rows[i] (``walls.query.nearest.query_rows``: its bin or its candidate row).
+    Writes dist (N, S) m signed, normal (N, S, dim), cell (N, S), bary (N, S, 3),
+    wvel (N, S, dim) m/s, count (N,).
     """
     n, dim = pos.shape
     S = dist.shape[1]
@@ -79,14 +81,14 @@ def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, lo, bin_size
         bary[i, 0, 1] = v
         bary[i, 0, 2] = w
         m = 1
-        b = bin_of(px, py, pz, lo, bin_size, nb)
+        b = rows[i]
         while b >= 0 and m < S:
             best = cut2
             bc = -1
             bq = np.zeros(3)
             bb = np.zeros(3)
-            for kk in range(bin_start[b], bin_start[b + 1]):
-                c = bin_cells[kk]
+            for kk in range(list_start[b], list_start[b + 1]):
+                c = list_cells[kk]
                 ok = True
                 for s in range(m):
                     dot = 0.0
@@ -225,10 +227,13 @@ def sheet_fields(dim: int) -> dict:
             "wall_weight": 1}
 
 
-def locate_sheets(state, cutoff: float, crease_angle: float, curvature: bool, k_max: float) -> WallContext:
+def locate_sheets(state, cutoff: float, skin: float, crease_angle: float, curvature: bool,
+                  k_max: float) -> WallContext:
     """Find the wall sheets of every fluid particle (``state.wall_sph``; the fields of ``_views``).
 
-    ``cutoff`` m the reach of the search, ``crease_angle`` rad, ``curvature`` whether
+    ``cutoff`` m the reach of the search, ``skin`` m that of the wall candidates beyond it
+    (each particle scans only the cells within cutoff + skin, listed again when its
+    motion plus the wall's since could exceed the skin), ``crease_angle`` rad, ``curvature`` whether
     to interpolate the walls' curvature at the wall points (else 0), clipped at
     |kappa h| <= ``k_max`` (the end of the curvature tables).
     """
@@ -241,17 +246,23 @@ def locate_sheets(state, cutoff: float, crease_angle: float, curvature: bool, k_
         state.wall_sph = wc
     if wc.n != f.count:
         wc.resize(f.count, dim)
+    ctx = context(state)
     if wc.bins is None:
-        fl = context(state).fl
-        wc.bins = build_wall_bins(mesh, cutoff, skin=0.5 * fl.dp)
+        wc.candidates = WallCandidateList(skin)
+        wc.bins = build_wall_bins(mesh, cutoff + skin, skin=0.5 * ctx.fl.dp)
     else:
         wc.bins = refresh_wall_bins(wc.bins, mesh)
     bins = wc.bins
     x = f["position"]
-    hits = nearest_wall(x, mesh, bins, cutoff)
+    cand = wc.candidates
+    if cand.stale(x, mesh, pset=f):
+        cand.build(x, np.full(f.count, cutoff), mesh, bins, pset=f)
+    lists = cand.current(f)
+    hits = nearest_wall(x, mesh, bins, cutoff, lists)
+    rows, list_start, list_cells = query_rows(x, mesh, bins, lists, "wall sheets")
     dist, normal, wvel, kap = _views(f, dim)
-    find_sheets(x, mesh.vertices, mesh.cells, mesh.cell_normal, mesh.vertex_velocity, bins.lo, bins.bin_size,
-                bins.n_bins, bins.bin_start, bins.bin_cells, cutoff, math.cos(crease_angle), 1e-9 * cutoff,
+    find_sheets(x, mesh.vertices, mesh.cells, mesh.cell_normal, mesh.vertex_velocity, rows, list_start, list_cells,
+                cutoff, math.cos(crease_angle), 1e-9 * cutoff,
                 hits.distance, hits.normal, hits.wall_point, hits.cell, hits.wall_velocity,
                 dist, normal, wc.cell, wc.bary, wvel, wc.count)
     if wc.corner_key is not mesh.vertices:      # move_to replaces the vertex array

@@ -36,10 +36,14 @@ from .neighbour_search import context
 from .wall_sheets import _views, locate_sheets, sheet_fields, sheets
 from .wall_terms import sheet_weights, wall_density_rate, wall_pressure_acceleration, wall_viscous_acceleration
 
+CANDIDATE_SKIN = 0.25   # default skin of the wall candidates, a fraction of the kernel support
 
-def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, tables, overlap: bool):
-    """Find the wall sheets of every fluid particle and their table weights (once per step)."""
-    wc = locate_sheets(state, cutoff, crease_angle, curvature, tables.k_max)
+
+def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, tables, overlap: bool,
+                  candidate_skin: float = CANDIDATE_SKIN):
+    """Find the wall sheets of every fluid particle and their table weights (once per step);
+    ``candidate_skin`` is that of the wall candidates, a fraction of ``cutoff``."""
+    wc = locate_sheets(state, cutoff, candidate_skin * cutoff, crease_angle, curvature, tables.k_max)
     f = state.fluid
     dist, normal, _, kap = _views(f, f.dim)
     fl = context(state).fl
@@ -84,6 +88,11 @@ class WallWeight(Effect):
                             "kernel integrals (independent of dp)"),
         "density_rate": Bool(default=True,
                              doc="add the wall term to the continuity equation (off: weights only)"),
+        "candidate_skin": Float(default=CANDIDATE_SKIN, min=0.0, max=2.0,
+                                doc="each particle's wall candidates are the cells within (1 + this) "
+                                    "kernel supports, listed again when its motion plus the wall's "
+                                    "could exceed the excess: a larger one lists more cells, less often "
+                                    "(a cost setting; the sheets are the same)"),
     }
 
     def __init__(self, params, case):
@@ -102,7 +111,8 @@ class WallWeight(Effect):
             raise RuntimeError("effect wall_weight needs walls ([[walls]]), the case has none")
         fl = context(state).fl
         wc = update_sheets(state, fl.support, math.radians(self.params["crease_angle"]),
-                           self.params["curvature"], self.tables, self.params["corner_overlap"])
+                           self.params["curvature"], self.tables, self.params["corner_overlap"],
+                           self.params["candidate_skin"])
         if self.params["density_rate"]:
             f = state.fluid
             _, normal, wvel, _ = _views(f, f.dim)

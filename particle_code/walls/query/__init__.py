@@ -1,4 +1,4 @@
-"""Queries of particles against the wall mesh: cell binning, nearest wall, sphere contacts.
+"""Queries of particles against the wall mesh: cell binning, candidates, nearest wall, sphere contacts.
 
 - ``bins``      ``build_wall_bins`` / ``refresh_wall_bins``: a uniform grid of bins
                 listing every cell within cutoff + skin of each bin, so that a
@@ -9,8 +9,11 @@
 - ``contacts``  ``sphere_contacts`` (DEM): the thesis steps per triangle (plane,
                 inside-triangle, edge, vertex), one contact per mesh feature,
                 without the shadow contacts of neighbouring small triangles;
-                ``wall_candidates`` / ``candidate_contacts``: the same over a
-                per-sphere list of the cells within radius + skin, made once.
+                ``candidate_contacts``: the same over each sphere's candidates.
+- ``candidates`` ``wall_candidates`` / ``WallCandidateList``: per point the cells
+                within its query radius + a skin, listed once and kept while
+                point and wall motion stay below the skin (Verlet for walls);
+                both queries take them instead of the bins.
 - ``cells``     the per-cell numba primitives the three share (closest point,
                 feature id, pseudonormal).
 
@@ -18,9 +21,10 @@ The names below are the package's interface; nothing is compiled or built at
 import time.  Units: m, m/s.
 """
 from .bins import WallBins, build_wall_bins, max_displacement, refresh_wall_bins
-from .contacts import (SphereContacts, WallCandidates, candidate_contacts, sphere_contacts,
-                       wall_candidates)
+from .candidates import WallCandidateList, WallCandidates, wall_candidates
+from .contacts import SphereContacts, candidate_contacts, sphere_contacts
 from .nearest import WallHits, nearest_wall
 
 __all__ = ["WallBins", "build_wall_bins", "max_displacement", "refresh_wall_bins", "SphereContacts",
-           "WallCandidates", "candidate_contacts", "sphere_contacts", "wall_candidates", "WallHits", "nearest_wall"]
+           "WallCandidateList", "WallCandidates", "candidate_contacts", "sphere_contacts", "wall_candidates",
+           "WallHits", "nearest_wall"]

@@ -8,7 +8,7 @@ vertices.  Gather form over the cells of the sphere centre's bin (``bins``,
 built with a cutoff of at least the largest radius).
 
 A caller that queries the same spheres every step can instead list once, with
-``wall_candidates``, the cells within radius + skin of each sphere and then
+``candidates.wall_candidates``, the cells within radius + skin of each sphere and then
 query only those (``candidate_contacts``; Verlet's idea for the wall: valid
 while sphere and wall motion together stay below the skin).  Both go through
 the one kernel, cells in the same increasing order, so they give the same
@@ -23,7 +23,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..mesh import WallMesh
-from .bins import WallBins, bin_of, check_bins
+from .bins import WallBins, check_bins
+from .candidates import WallCandidates, _outside_bounding_sphere, cells_near_all, checked_points
 from .cells import closest_point_on_cell, feature_of, feature_pseudonormal
 
 
@@ -38,46 +39,6 @@ class SphereContacts(NamedTuple):
     normal: np.ndarray         # (K, dim) unit, from the wall towards the sphere centre
     overlap: np.ndarray        # (K,) m, radius minus the (signed) centre-wall distance, > 0
     wall_velocity: np.ndarray  # (K, dim) m/s, wall velocity at the contact point
-
-
-class WallCandidates(NamedTuple):
-    """Result of ``wall_candidates``: the cells near each sphere, a CSR list over the spheres that have any."""
-
-    sphere: np.ndarray         # (S,) int64 spheres with at least one candidate cell, increasing
-    start: np.ndarray          # (S + 1,) int64 their rows in ``cell``
-    cell: np.ndarray           # (M,) int64 candidate cells of each sphere, increasing
-    n_cells: int               # cells of the mesh they were made for
-
-    @property
-    def per_sphere(self) -> float:
-        return len(self.cell) / max(len(self.sphere), 1)
-
-
-@njit(cache=True)
-def _outside_bounding_sphere(px, py, pz, r, c, cell_center, cell_radius):
-    reach = r + cell_radius[c]
-    return ((px - cell_center[c, 0]) ** 2 + (py - cell_center[c, 1]) ** 2
-            + (pz - cell_center[c, 2]) ** 2) >= reach * reach
-
-
-@njit(cache=True)
-def _cells_within(px, py, pz, r, first, last, list_cells, vertices, cells, dim, cell_center, cell_radius,
-                  fill, out, s0):
-    """How many of the cells list_cells[first:last] lie closer than r to p; with ``fill`` they are
-    written to out[s0:] in list order (an upper bound of a sphere's contacts, or its candidates)."""
-    n = 0
-    r2 = r * r
-    for k in range(first, last):
-        c = list_cells[k]
-        if _outside_bounding_sphere(px, py, pz, r, c, cell_center, cell_radius):
-            continue
-        qx, qy, qz, u, v, w, code = closest_point_on_cell(px, py, pz, c, vertices, cells, dim)
-        dx, dy, dz = px - qx, py - qy, pz - qz
-        if dx * dx + dy * dy + dz * dz < r2:
-            if fill:
-                out[s0 + n] = c
-            n += 1
-    return n
 
 
 # Columns of the scratch rows of ``sphere_contacts_kernel``, one row a raw contact: f (float), e (int).
@@ -270,48 +231,6 @@ def _gather_contacts(spheres, offsets, count, start, f, e, vertices, cells, vert
                 o_vel[o, d] = vel
 
 
-@njit(cache=True, parallel=True)
-def _cells_near(centers, radii, lo, h, nb, bin_start, bin_cells, vertices, cells, cell_center, cell_radius,
-                fill, rows, offsets, out):
-    """Per sphere i: its bin rows[i] (-1 outside the grid) and the cells of that bin closer than
-    radii[i], counted into offsets[i + 1] or (``fill``) written to out[offsets[i]:offsets[i + 1]]."""
-    dim = centers.shape[1]
-    for i in prange(centers.shape[0]):
-        pz = centers[i, 2] if dim == 3 else 0.0
-        b = bin_of(centers[i, 0], centers[i, 1], pz, lo, h, nb)
-        rows[i] = b
-        n = 0
-        if b >= 0:
-            n = _cells_within(centers[i, 0], centers[i, 1], pz, radii[i], bin_start[b], bin_start[b + 1],
-                              bin_cells, vertices, cells, dim, cell_center, cell_radius, fill, out, offsets[i])
-        if not fill:
-            offsets[i + 1] = n
-
-
-def _cells_near_all(c, r, mesh, bins, fill):
-    """(rows (N,), offsets (N + 1,), cells) of ``_cells_near`` over all spheres; cells only with ``fill``."""
-    n = c.shape[0]
-    rows = np.empty(n, dtype=np.int64)
-    offsets = np.zeros(n + 1, dtype=np.int64)
-    out = np.empty(0, dtype=np.int64)
-    args = (c, r, bins.lo, bins.bin_size, bins.n_bins, bins.bin_start, bins.bin_cells, mesh.vertices,
-            mesh.cells, bins.cell_center, bins.cell_radius)
-    _cells_near(*args, False, rows, offsets, out)
-    np.cumsum(offsets, out=offsets)
-    if fill:
-        out = np.empty(offsets[-1], dtype=np.int64)
-        _cells_near(*args, True, rows, offsets, out)
-    return rows, offsets, out
-
-
-def _checked(centers, radii, mesh, what):
-    c = np.ascontiguousarray(centers, dtype=np.float64)
-    r = np.ascontiguousarray(radii, dtype=np.float64)
-    if c.ndim != 2 or c.shape[1] != mesh.dim or r.shape != (c.shape[0],):
-        raise ValueError(f"{what}: centers must be (N, {mesh.dim}) and radii (N,); got {c.shape}, {r.shape}")
-    return c, r
-
-
 def _contacts(spheres, c, r, rows, list_start, list_cells, offsets, mesh, bins, coplanar_tol):
     """``sphere_contacts_kernel`` over the queries, then ``_gather_contacts`` into exact-size arrays."""
     m = int(offsets[-1])
@@ -344,29 +263,12 @@ def sphere_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins
     have been built with a cutoff >= the largest radius.  Contacts are ordered
     by sphere, then feature id.  ``coplanar_tol`` is relative to the radius.
     """
-    c, r = _checked(centers, radii, mesh, "sphere_contacts")
+    c, r = checked_points(centers, radii, mesh, "sphere_contacts")
     check_bins(bins, mesh, float(r.max(initial=0.0)), "sphere_contacts")
     n = c.shape[0]
-    rows, offsets, _ = _cells_near_all(c, r, mesh, bins, False)
+    rows, offsets, _ = cells_near_all(c, r, mesh, bins, False)
     return _contacts(np.arange(n, dtype=np.int64), c, r, rows, bins.bin_start, bins.bin_cells, offsets, mesh,
                      bins, coplanar_tol)
-
-
-def wall_candidates(centers: np.ndarray, reach: np.ndarray, mesh: WallMesh, bins: WallBins) -> WallCandidates:
-    """The cells closer than reach_i (m; a radius plus a skin) to each sphere centre (N, dim) m.
-
-    Each sphere's cells in increasing order, the order ``sphere_contacts`` scans
-    them; the bins must have been built with a cutoff >= the largest reach.
-    Cost: one bin scan per sphere (like ``sphere_contacts``).
-    """
-    c, r = _checked(centers, reach, mesh, "wall_candidates")
-    check_bins(bins, mesh, float(r.max(initial=0.0)), "wall_candidates")
-    _, offsets, cells = _cells_near_all(c, r, mesh, bins, True)
-    counts = np.diff(offsets)
-    sphere = np.flatnonzero(counts).astype(np.int64)
-    start = np.zeros(len(sphere) + 1, dtype=np.int64)
-    np.cumsum(counts[sphere], out=start[1:])
-    return WallCandidates(sphere, start, cells, mesh.n_cells)
 
 
 def candidate_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, bins: WallBins,
@@ -381,7 +283,7 @@ def candidate_contacts(centers: np.ndarray, radii: np.ndarray, mesh: WallMesh, b
     largest displacement of its vertices).  ``bins`` (valid for the mesh as it
     is now) give only the cells' bounding spheres that skip far cells early.
     """
-    c, r = _checked(centers, radii, mesh, "candidate_contacts")
+    c, r = checked_points(centers, radii, mesh, "candidate_contacts")
     if candidates.n_cells != mesh.n_cells or bins.n_cells != mesh.n_cells:
         raise ValueError(f"candidate_contacts: candidates for {candidates.n_cells} cells, bins for "
                          f"{bins.n_cells}, mesh has {mesh.n_cells}")

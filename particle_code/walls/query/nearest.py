@@ -5,7 +5,7 @@ SIGNED distance, positive on the domain side, by the pseudonormal of the
 feature that holds the closest point (Baerentzen & Aanaes 2005:
 sign((p - q).n_feature) is exact for a closed, consistently oriented mesh
 whatever the feature -- face, edge or vertex).  Gather form over the cells of
-the particle's own bin (``bins``).  Units: m, m/s.
+the particle's own bin (``bins``) or its own wall candidates (``candidates``).  Units: m, m/s.
 """
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from numba import njit, prange
 
 from ..mesh import WallMesh
 from .bins import WallBins, bin_of, check_bins
+from .candidates import WallCandidates
 from .cells import closest_point_on_cell, feature_of, feature_pseudonormal
 
 class WallHits(NamedTuple):
@@ -32,11 +33,12 @@ class WallHits(NamedTuple):
 
 @njit(cache=True, parallel=True)
 def nearest_wall_kernel(pos, vertices, cells, cell_edges, cell_normal, edge_normal, vertex_normal,
-                        vertex_velocity, lo, h, nb, bin_start, bin_cells, cell_center, cell_radius,
+                        vertex_velocity, rows, list_start, list_cells, cell_center, cell_radius,
                         cutoff, distance, normal, wall_point, cell, feature, wall_velocity):
     """Per particle: closest wall point within ``cutoff`` and its signed distance.
 
-    Gather form (each particle scans the cells of its own bin).  Sign by the
+    Gather form: particle i scans the cells list_cells[list_start[b]:list_start[b + 1]],
+    b = rows[i] (its bin, or its own candidate row; < 0: none).  Sign by the
     pseudonormal n_f of the closest feature (Baerentzen & Aanaes 2005):
     distance = sign((p - q).n_f) |p - q|; normal = sign (p - q)/|p - q|, or n_f
     when p lies on the wall.  wall_velocity = sum_k beta_k v_k over the cell's
@@ -53,20 +55,20 @@ def nearest_wall_kernel(pos, vertices, cells, cell_edges, cell_normal, edge_norm
         bc = -1
         bqx = bqy = bqz = bu = bv = bw = 0.0
         bcode = 0
-        b = bin_of(px, py, pz, lo, h, nb)
+        b = rows[i]
         if b >= 0:
             # cheap pass: |p - centre| + radius bounds the distance to each cell, so the
             # smallest bound caps the search radius before any exact test (why: the cells
             # of a bin come in index order, often far ones first)
             ub = cutoff
-            for k in range(bin_start[b], bin_start[b + 1]):
-                c = bin_cells[k]
+            for k in range(list_start[b], list_start[b + 1]):
+                c = list_cells[k]
                 dc = math.sqrt((px - cell_center[c, 0]) ** 2 + (py - cell_center[c, 1]) ** 2
                                + (pz - cell_center[c, 2]) ** 2) + cell_radius[c]
                 ub = min(ub, dc)
             best = ub * ub * (1.0 + 1e-12) if ub < cutoff else cut2
-            for k in range(bin_start[b], bin_start[b + 1]):
-                c = bin_cells[k]
+            for k in range(list_start[b], list_start[b + 1]):
+                c = list_cells[k]
                 # bounding-sphere test first: most listed cells are farther than the best so far
                 reach = math.sqrt(best) + cell_radius[c]
                 if ((px - cell_center[c, 0]) ** 2 + (py - cell_center[c, 1]) ** 2
@@ -113,11 +115,21 @@ def nearest_wall_kernel(pos, vertices, cells, cell_edges, cell_normal, edge_norm
             wall_velocity[i, d] = vel
 
 
-def nearest_wall(positions: np.ndarray, mesh: WallMesh, bins: WallBins,
-                 cutoff: float | None = None) -> WallHits:
+@njit(cache=True, parallel=True)
+def bin_rows(pos, lo, h, nb, rows):
+    """rows[i] = the bin holding particle i (``bins.bin_of``), -1 outside the grid."""
+    dim = pos.shape[1]
+    for i in prange(pos.shape[0]):
+        rows[i] = bin_of(pos[i, 0], pos[i, 1], pos[i, 2] if dim == 3 else 0.0, lo, h, nb)
+
+
+def nearest_wall(positions: np.ndarray, mesh: WallMesh, bins: WallBins, cutoff: float | None = None,
+                 candidates: WallCandidates | None = None) -> WallHits:
     """Nearest wall point of each particle within ``cutoff`` (m; default the bins' cutoff).
 
-    ``positions`` (N, dim) m.  Returns ``WallHits`` (distance signed, > 0 on the
+    ``positions`` (N, dim) m.  With ``candidates`` (``candidates.wall_candidates``, made
+    with a reach of at least the cutoff, still complete: the caller's part) each particle
+    scans its own candidate cells instead of its bin's: the same result to the bit.  Returns ``WallHits`` (distance signed, > 0 on the
     domain side; normal unit from the wall towards the domain side; wall_point;
     cell, -1 where no wall is within the cutoff; feature code; wall_velocity).
     """
@@ -129,8 +141,20 @@ def nearest_wall(positions: np.ndarray, mesh: WallMesh, bins: WallBins,
     n, dim = pos.shape
     out = WallHits(np.empty(n), np.empty((n, dim)), np.empty((n, dim)), np.empty(n, dtype=np.int64),
                    np.empty(n, dtype=np.int8), np.empty((n, dim)))
+    rows, list_start, list_cells = query_rows(pos, mesh, bins, candidates, "nearest_wall")
     nearest_wall_kernel(pos, mesh.vertices, mesh.cells, mesh.cell_edges, mesh.cell_normal,
-                        mesh.edge_normal, mesh.vertex_normal, mesh.vertex_velocity,
-                        bins.lo, bins.bin_size, bins.n_bins, bins.bin_start, bins.bin_cells,
+                        mesh.edge_normal, mesh.vertex_normal, mesh.vertex_velocity, rows, list_start, list_cells,
                         bins.cell_center, bins.cell_radius, cutoff, *out)
     return out
+
+
+def query_rows(pos, mesh, bins, candidates, what):
+    """(rows (N,), list_start, list_cells): the cell list each particle scans, from its bin or
+    from ``candidates`` when given (made for this mesh, else a ValueError naming ``what``)."""
+    if candidates is None:
+        rows = np.empty(pos.shape[0], dtype=np.int64)
+        bin_rows(pos, bins.lo, bins.bin_size, bins.n_bins, rows)
+        return rows, bins.bin_start, bins.bin_cells
+    if candidates.n_cells != mesh.n_cells:
+        raise ValueError(f"{what}: candidates for {candidates.n_cells} cells, mesh has {mesh.n_cells}")
+    return candidates.rows(pos.shape[0]), candidates.start, candidates.cell
