@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit, prange
 
 from scene.effects import Effect, register
-from scene.excitation import PARAMETERS as EXCITATION_PARAMETERS, GroundMotion
+from scene.excitation import PARAMETERS as EXCITATION_PARAMETERS
 from scene.schema import Vector
 
 
@@ -73,9 +73,5 @@ class BaseExcitation(Effect):
     parameters = EXCITATION_PARAMETERS
     fields = {"fluid": {"acceleration": "dim"}, "grains": {"force": "dim"}}
 
-    def __init__(self, params, case):
-        super().__init__(params, case)
-        self.motion = GroundMotion(params, case["case"]["dimension"], case.get("_file"))
-
     def run(self, state, t, dt):
-        _apply(state, -self.motion(t))
+        _apply(state, -state.ground_motion(t))   # the state's GroundMotion, read from these parameters

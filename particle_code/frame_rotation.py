@@ -191,17 +191,14 @@ class TankRotationEffect(Effect):
     fields = {"fluid": {"acceleration": "dim", "position": "dim", "velocity": "dim"},
               "grains": {"force": "dim", "position": "dim", "velocity": "dim", "mass": 1}}
 
-    def __init__(self, params, case):
-        super().__init__(params, case)
-        self.rotation = TankRotation(params, case["case"]["dimension"], case.get("_file"))
-
     def run(self, state, t, dt):
         g = state.gravity
+        rotation = state.tank_rotation      # read from these parameters once, with the state
         if state.fluid is not None:
             f = state.fluid
-            frame_accelerations(self.rotation, g, f["position"], f["velocity"], t, f["acceleration"])
+            frame_accelerations(rotation, g, f["position"], f["velocity"], t, f["acceleration"])
         if state.grains is not None:
             gr = state.grains
             acc = np.zeros_like(gr["force"])
-            frame_accelerations(self.rotation, g, gr["position"], gr["velocity"], t, acc)
+            frame_accelerations(rotation, g, gr["position"], gr["velocity"], t, acc)
             gr["force"] += gr["mass"][:, None] * acc

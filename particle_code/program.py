@@ -41,8 +41,8 @@ class ParticleState:
     anything else fails at once (``__slots__``), so what the step shares is all in one place."""
 
     __slots__ = ("case", "dim", "t", "steps", "fluid", "grains", "boundary", "walls", "interface",
-                 "decomposition", "gravity", "fluid_constants", "sph", "wall_sph", "wall_tables",
-                 "wall_quadrant_tables", "wall_loads", "overflow")
+                 "decomposition", "gravity", "fluid_constants", "ground_motion", "tank_rotation", "sph",
+                 "wall_sph", "wall_tables", "wall_quadrant_tables", "wall_loads", "overflow")
 
     def __init__(self, case: dict):
         self.case = case
@@ -62,6 +62,14 @@ class ParticleState:
             from .sph.constants import fluid_constants
 
             self.fluid_constants = fluid_constants(case)
+        # the frame the particles are solved in, read once: the base's ground acceleration a_g(t)
+        # ([effects.base_excitation]) and the tank's turn ([effects.tank_rotation]), each or None;
+        # the effects that drive them and the wall terms that feel them share these
+        from scene.excitation import ground_motion
+        from .frame_rotation import tank_rotation
+
+        self.ground_motion = ground_motion(case)
+        self.tank_rotation = tank_rotation(case)
         self.sph = None            # sph.neighbour_search.SPHContext: grid, pair lists, wall particles
         self.wall_sph = None       # sph.wall_sheets context of the wall-weight boundary
         self.wall_tables = None    # sph.wall_tables: the wall-weight tables of this kernel and h/dp

@@ -160,11 +160,18 @@ class GroundMotion:
         return np.array([np.interp(s, self.times, self.values[:, k]) for k in range(self.dim)])
 
 
+def ground_motion(case: dict, file: str | None = None) -> GroundMotion | None:
+    """The case's base excitation ([effects.base_excitation]), or None (``file``: for the messages,
+    default the case's own)."""
+    params = case["effects"].get("base_excitation")
+    if params is None:
+        return None
+    return GroundMotion(params, case["case"]["dimension"], file if file is not None else case.get("_file"))
+
+
 def check_motion(case: dict, file: str | None) -> None:
     """Read the case's base excitation once, so that a bad record is refused before a run starts."""
-    params = case["effects"].get("base_excitation")
-    if params is not None:
-        GroundMotion(params, case["case"]["dimension"], file)
+    ground_motion(case, file)
 
 
 def resolve_period(case: dict, file: str | None) -> None:

@@ -153,17 +153,13 @@ class ConsistentPressureGradient(Effect):
     }
     fields = {"fluid": {"acceleration": "dim", "pressure": 1, "density": 1, "mass": 1}}
 
-    def __init__(self, params, case):
-        super().__init__(params, case)
-        self.motion = ww.base_motion(case)
-
     def run(self, state, t, dt):
         ctx = context(state)
         fl, f = ctx.fl, state.fluid
         code, ws, fs, ih = kernel_args(fl)
         n = f.count
         body = np.zeros(3)
-        body[:fl.dim] = ww.body_acceleration(fl, self.motion, t)
+        body[:fl.dim] = ww.body_acceleration(fl, state.ground_motion, t)
         walls = "wall_weight" in self.case["effects"]
         wall_z = np.zeros(n)
         wall_grad = np.zeros((n, 3))

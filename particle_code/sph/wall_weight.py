@@ -50,6 +50,7 @@ def update_sheets(state, cutoff: float, crease_angle: float, curvature: bool, ta
     oz = state.wall_quadrant_tables
     sheet_weights(fl.h, wc.count, dist, kap, normal, overlap, *tables.arrays(), *oz.arrays(),
                   wc.Z, wc.G, wc.N, f["wall_weight"])
+    wc.corner_overlap = overlap
     wc.force.fill(0.0)
     wc.step = state.steps
     return wc
@@ -126,15 +127,6 @@ def _scatter(state, wc, mass_force):
     scatter_reaction(mass_force, wc.count, wc.cell, wc.bary, mesh.cells, wall_loads(state).force)
 
 
-def base_motion(case):
-    """The case's base excitation (``scene.excitation.GroundMotion``), or None."""
-    base = case["effects"].get("base_excitation")
-    if base is None:
-        return None
-    from scene.excitation import GroundMotion
-    return GroundMotion(base, case["case"]["dimension"], case.get("_file"))
-
-
 def body_acceleration(fl, motion, t) -> np.ndarray:
     """b = g - a_g(t) (m/s^2): what the hydrostatic mirror pressure rises with."""
     b = np.array(fl.gravity, dtype=float)
@@ -143,12 +135,13 @@ def body_acceleration(fl, motion, t) -> np.ndarray:
     return b
 
 
-def body_accelerations(state, motion, rotation, t) -> np.ndarray:
+def body_accelerations(state, t) -> np.ndarray:
     """(N, dim) b_a = g - a_g(t) plus, in a turning tank (``frame_rotation``), its inertial
     accelerations at each particle (m/s^2)."""
     f, fl = state.fluid, context(state).fl
     body = np.empty((f.count, fl.dim))
-    body[:] = body_acceleration(fl, motion, t)
+    body[:] = body_acceleration(fl, state.ground_motion, t)
+    rotation = state.tank_rotation
     if rotation is not None:
         from ..frame_rotation import frame_accelerations
 
@@ -169,7 +162,7 @@ def _mirror_kernel(state, p, body, curved_tangent, acc):
     force = np.zeros_like(wc.force)
     wall_pressure_acceleration(fl.h, p, f["density"], f["mass"], wc.count, dist, normal, wc.G, wc.Z, body,
                                T.q0, T.dq, T.z, T.mnn, T.mtt, T.support_ratio, curved_tangent,
-                               state.case["effects"]["wall_weight"]["corner_overlap"],
+                               wc.corner_overlap,
                                *state.wall_quadrant_tables.moments(), acc, force)
     return force
 
@@ -216,21 +209,12 @@ class WallPressure(Effect):
                                              "wall's")}
     fields = {"fluid": {"acceleration": "dim", "pressure": 1, "density": 1, "mass": 1}}
 
-    def __init__(self, params, case):
-        super().__init__(params, case)
-        hydrostatic = params["mirror"] == "hydrostatic"
-        self.motion = base_motion(case) if hydrostatic else None
-        if hydrostatic:
-            from ..frame_rotation import tank_rotation
-
-            self.rotation = tank_rotation(case)
-
     def run(self, state, t, dt):
         fl = context(state).fl
         if self.params["mirror"] == "particle":
             body = np.zeros(fl.dim)
         else:
-            body = body_accelerations(state, self.motion, self.rotation, t)
+            body = body_accelerations(state, t)
         mirror_pressure(state, body, self.params["curved_tangent"], state.fluid["acceleration"])
 
 
