@@ -24,6 +24,7 @@ from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, h5_d
 
 from .fields import ACCUMULATORS
 from .probes import probe_classes
+from .fluid_solid.wet_blocks import block_surfaces, carve_fluid, check_blocks, wets_blocks
 from .watch import RunWatch
 
 
@@ -116,11 +117,17 @@ class Simulation:
             from .dem.setup import create_grains
 
             state.grains = create_grains(case)
-        if case.get("walls"):
+        bodies = ()
+        if wets_blocks(case) and state.grains is not None:
+            # the blocks displace the fluid they are placed in, and are walls of it
+            check_blocks(case, state.grains.bodies)
+            carve_fluid(state.fluid, state.grains.bodies, case["fluid"]["spacing"])
+            bodies = block_surfaces(case, state.grains.bodies)
+        if case.get("walls") or bodies:
             from .walls.schema import build_walls
 
             fem_surface = None if interface is None else (interface.reference, interface.triangles)
-            state.walls = build_walls(case, fem_surface)
+            state.walls = build_walls(case, fem_surface, bodies)
             if interface is not None:
                 interface.attach_walls(state.walls, case)
         self.step = compose(case, "particle")

@@ -35,6 +35,7 @@ from numba import njit, prange
 from scene.schema import Choice, Int, Section
 
 from .walls.query.cells import closest_point_on_cell
+from .walls.schema import BODY_REGION
 
 SECTIONS = {"watch": Section(doc="what a run checks on itself at every probe sample", fields={
     "leak": Choice(default="stop", choices=("stop", "report"),
@@ -188,15 +189,17 @@ class WallParity:
     open top.  The obstacles' cells by a ray upwards: odd means inside the obstacle, also for one
     open at its base that stands on the floor (downwards its top and the floor would cancel).  A
     point is outside the walls when it is outside the containers (if there are any) or inside an
-    obstacle.
+    obstacle.  ``ignored_regions`` take no part (the faces of bodies that hold their own members).
     """
 
-    def __init__(self, mesh, obstacle_regions=()):
+    def __init__(self, mesh, obstacle_regions=(), ignored_regions=()):
         self.vertices = mesh.vertices.copy()
         obstacle = np.isin(mesh.cell_region, np.asarray(obstacle_regions, dtype=np.int64))
+        kept = ~np.isin(mesh.cell_region, np.asarray(ignored_regions, dtype=np.int64))
         self.containers, self.obstacles = (
             (cells, column_bins(self.vertices, cells) if mesh.dim == 3 and len(cells) else None)
-            for cells in (np.ascontiguousarray(mesh.cells[~obstacle]), np.ascontiguousarray(mesh.cells[obstacle])))
+            for cells in (np.ascontiguousarray(mesh.cells[~obstacle & kept]),
+                          np.ascontiguousarray(mesh.cells[obstacle & kept])))
 
     def outside(self, points: np.ndarray) -> np.ndarray:
         """Mask of the points (N, dim) m outside the walls."""
@@ -285,7 +288,9 @@ class RunWatch:
             return outside(x, self.containers, self.period, self.margin)
         x = wrapped(x, self.period)
         if self.parity is None or not np.array_equal(self.parity.vertices, walls.vertices):
-            self.parity = WallParity(walls, self.obstacles)  # again when the walls move
+            # again when the walls move; the wetted blocks' faces hold their own members (not a leak)
+            bodies = [k for k, n in enumerate(walls.region_names) if n.startswith(BODY_REGION)]
+            self.parity = WallParity(walls, self.obstacles, bodies)
         return self.parity.outside(x)
 
     def sample(self, state, comm=None, owned=None) -> dict:

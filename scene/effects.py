@@ -65,6 +65,9 @@ class Effect:
     needs: ClassVar[tuple[str, ...]] = ()
     # runner(effects, state, t, dt) that evaluates several effects of a phase at once
     fused_runner: ClassVar = None
+    # place within the phase: effects run by (order, file order); 1 for one that gathers what
+    # the phase's other effects have put down (the fluid's loads on wetted solids)
+    order: ClassVar[int] = 0
 
     def __init__(self, params: dict, case: dict):
         self.params = params
@@ -238,6 +241,6 @@ def compose(case: dict, program: str) -> Step:
     """Build the step of ``program`` from the effects the case names, in phase order."""
     _load_catalogues()
     chosen = [EFFECTS[n] for n in case["effects"] if EFFECTS[n].program in (program, "both")]
-    chosen.sort(key=lambda cls: PHASES.index(cls.phase))  # stable: file order within a phase
+    chosen.sort(key=lambda cls: (PHASES.index(cls.phase), cls.order))  # stable: file order within
     fuse = case.get("output", {}).get("effect_timing", "fused") == "fused"
     return Step([cls(case["effects"][cls.name], case) for cls in chosen], fuse=fuse)

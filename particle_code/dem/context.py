@@ -35,7 +35,7 @@ class ContactLaw(NamedTuple):
 class DEMContext:
     """The slots the DEM effects share (see the module doc); None until their owner sets them."""
 
-    __slots__ = ("pairs", "law", "walls", "blocks", "energy_terms", "track_energy", "velocity_prev",
+    __slots__ = ("pairs", "law", "walls", "blocks", "wet_blocks", "energy_terms", "track_energy", "velocity_prev",
                  "angular_velocity_prev", "body_velocity_prev", "body_L_prev", "dt")
 
     def __init__(self):
@@ -43,6 +43,7 @@ class DEMContext:
         self.law: ContactLaw | None = None
         self.walls = None                   # wall_contact.SphereWallContact
         self.blocks = None                  # polyhedra.BlockContact
+        self.wet_blocks = None              # fluid_solid.wet_blocks.WetBlocks: faces the fluid sees
         self.energy_terms: list = []        # effects with ``dissipated`` (J) and ``elastic_energy(state)`` (J)
         self.track_energy = False           # the integrator keeps the *_prev slots
         self.velocity_prev = None           # (N, 3) m/s, v(t - dt/2) of the last step

@@ -9,7 +9,8 @@ order in positions and symplectic for conservative forces (Hairer, Lubich &
 Wanner 2006, ch. VI.3).  Rigid bodies (clumps, blocks): member forces and torques
 are summed at the centre of mass (``bodies.gather_member_loads``), the body is
 kicked and drifted the same way and rotated with the torque-free splitting of
-``bodies.advance_bodies``; then the members are placed from the body.
+``bodies.advance_bodies``; then the members are placed from the body, and the
+faces of wetted blocks (``fluid_solid.wet_blocks``) with it.
 
 The stability limit of the step is the contact laws' (``max_time_step``); this
 effect adds none.
@@ -77,5 +78,7 @@ class DemIntegrator(Effect):
         advance_bodies(b.position, b.velocity, b.quat, b.L_body, b.inertia, b.mass, b.force, b.torque, dt)
         place_members(b.members_start, b.members, g["body_offset"], b.position, b.velocity, b.quat, b.L_body,
                       b.inertia, g["position"], g["velocity"], g["angular_velocity"])
+        if d.wet_blocks is not None:
+            d.wet_blocks.move(state)    # the faces the fluid sees go with their blocks
         b.force[:] = 0.0
         b.torque[:] = 0.0

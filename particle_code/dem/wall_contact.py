@@ -48,6 +48,7 @@ from .laws import H_DELTA, HISTORY_WIDTH, contact_law, contact_release, contact_
 from ..walls.loads import scatter_contact_reactions
 from ..walls.loads import wall_loads as wall_vertex_loads
 from ..walls.query import WallCandidateList, build_wall_bins, candidate_contacts, refresh_wall_bins
+from ..walls.schema import BODY_REGION
 
 
 @njit(cache=True)
@@ -266,6 +267,9 @@ class SphereWallContact(Effect):
             # bins for the candidate search (reach r_max + skin), valid while the wall moves up to their skin
             self.bins = build_wall_bins(mesh, self.rmax + self.candidates.skin, self.params["skin"] * self.rmax)
             self.candidates.lists = None
+            # the faces of wetted blocks are walls of the fluid only: grains touch them through block_contact
+            body = [k for k, n in enumerate(mesh.region_names) if n.startswith(BODY_REGION)]
+            self.body_cell = np.isin(mesh.cell_region, body) if body else None
         elif mesh.vertices is not self._vertices:
             self.bins = refresh_wall_bins(self.bins, mesh)
         self._vertices = mesh.vertices
@@ -278,6 +282,9 @@ class SphereWallContact(Effect):
                       and np.array_equal(pos, pairs.ref))
             self.candidates.build(pos, radius, mesh, self.bins, builds, synced)
         hits = candidate_contacts(pos, radius, mesh, self.bins, self.candidates.lists)
+        if self.body_cell is not None:
+            keep = ~self.body_cell[hits.cell]
+            hits = type(hits)(*(a[keep] for a in hits))
         law_code, table, no_tension = g.dem.law
         c = self.contacts
         hits = c.update(hits, mesh.n_features, g, dt)

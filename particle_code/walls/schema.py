@@ -27,6 +27,7 @@ from . import shapes
 from .mesh import WallMesh
 
 GENERATED = ("box", "rectangle", "cylinder", "sphere", "circle")
+BODY_REGION = "body:"   # prefix of the region of a body's faces that the fluid sees (fluid_solid.wet_blocks)
 SHAPE_DIMENSION = {"box": 3, "cylinder": 3, "sphere": 3, "file": 3, "fem_interface": 3,
                    "rectangle": 2, "circle": 2}
 
@@ -188,16 +189,18 @@ def _entry_mesh(w: dict) -> WallMesh | None:
     return None  # fem_interface: supplied at run time
 
 
-def build_walls(case: dict, fem_surface=None) -> WallMesh:
+def build_walls(case: dict, fem_surface=None, bodies=()) -> WallMesh:
     """The merged wall mesh of a checked case; region i is ``walls[i].name``.
 
     ``fem_surface`` = (vertices (V, 3) m, triangles (T, 3)) of the FEM wet
     surface, ordered so that the normals point into the fluid; without it the
-    fem_interface region is present by name but has no cells yet.
+    fem_interface region is present by name but has no cells yet.  ``bodies``:
+    further meshes of one region each (the wetted blocks' faces,
+    ``fluid_solid.wet_blocks``), after the entries' regions.
     """
     walls = case.get("walls") or []
     dim = case.get("case", {}).get("dimension", 3)
-    names = [w["name"] for w in walls]
+    names = [w["name"] for w in walls] + [m.region_names[0] for m in bodies]
     parts = []
     for w in walls:
         m = _entry_mesh(w)
@@ -205,6 +208,7 @@ def build_walls(case: dict, fem_surface=None) -> WallMesh:
             m = WallMesh(fem_surface[0], fem_surface[1], region_names=[w["name"]])
         if m is not None:
             parts.append(m)
+    parts += list(bodies)
     if not parts:
         return WallMesh(np.zeros((0, dim)), np.zeros((0, dim), dtype=np.int64), region_names=names or ["wall"])
     merged = shapes.merge(parts)
