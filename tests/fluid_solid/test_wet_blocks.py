@@ -109,3 +109,14 @@ def test_block_floats_at_the_archimedes_draft(tmp_path):
     print(f"mean draft over 1.5-3 s: {draft:.4f} m (Archimedes 0.05 m, {draft / 0.05 - 1:+.1%}); upward "
           f"crossings of the mean at {np.round(up, 3).tolist()} s")
     assert draft == pytest.approx(0.05, rel=0.03)
+
+
+def test_wet_blocks_with_an_fem_wet_surface_are_refused():
+    from scene.case import load_case
+    from scene.schema import CaseError
+
+    case = load_case(CASE, COARSE)
+    sim = wcs.simulation(CASE, COARSE)
+    case["walls"] = case["walls"] + [dict(case["walls"][0], name="panel", shape="fem_interface")]
+    with pytest.raises(CaseError, match="fem_interface"):
+        wb.check_blocks(case, sim.state.grains.bodies)
