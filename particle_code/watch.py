@@ -251,7 +251,7 @@ class RunWatch:
         self.containers = None
         self.margin = 0.0
         self.obstacles = obstacle_regions(case)
-        self.parity = None  # WallParity of the walls where they are now
+        self.parity = None  # per particle kind, WallParity of the walls where they are now
         if state.walls is not None and len(state.walls.cells):
             self.against = "the wall surface (triangle patches)"
         else:
@@ -281,17 +281,20 @@ class RunWatch:
         out.append(("watch/non_finite", "1", "particles with a non-finite position, velocity or density"))
         return out
 
-    def _outside(self, x: np.ndarray, walls) -> np.ndarray:
+    def _outside(self, x: np.ndarray, walls, kind: str) -> np.ndarray:
         from .containment import outside, wrapped
 
         if walls is None or not len(walls.cells):
             return outside(x, self.containers, self.period, self.margin)
         x = wrapped(x, self.period)
-        if self.parity is None or not np.array_equal(self.parity.vertices, walls.vertices):
-            # again when the walls move; the wetted blocks' faces hold their own members (not a leak)
+        if self.parity is None or not np.array_equal(self.parity["vertices"], walls.vertices):
+            # again when the walls move.  The faces of wetted blocks: the fluid is outside them (an
+            # obstacle), the grains hold the blocks' own members inside them (no part)
             bodies = [k for k, n in enumerate(walls.region_names) if n.startswith(BODY_REGION)]
-            self.parity = WallParity(walls, self.obstacles, bodies)
-        return self.parity.outside(x)
+            self.parity = {"vertices": walls.vertices.copy(),
+                           "fluid": WallParity(walls, self.obstacles + bodies),
+                           "grains": WallParity(walls, self.obstacles, bodies)}
+        return self.parity[kind].outside(x)
 
     def sample(self, state, comm=None, owned=None) -> dict:
         """This sample's values (collective with ``comm``: the ranks' shares added; ``owned(pset)``
@@ -311,7 +314,7 @@ class RunWatch:
             rows = slice(None) if owned is None or kind != "fluid" else owned(pset)
             if self.against is not None:
                 x = pset["position"][rows]
-                out = self._outside(x, state.walls) & np.isfinite(x).all(axis=1)
+                out = self._outside(x, state.walls, kind) & np.isfinite(x).all(axis=1)
                 count = int(np.count_nonzero(out))
                 where[kind] = x[out][0].tolist() if count else None
                 values[kind] = count

@@ -20,7 +20,10 @@ refused, naming the block and the ratio.  Fluid lattice points inside a block
 at the start, and those closer than half a spacing to its faces, are not filled
 (``carve_fluid``).  Not yet: DEM spheres in the
 fluid, sub-stepping the DEM inside a fluid step, several particle ranks and the
-FEM coupling together with wet blocks (refused with a message).
+FEM coupling together with wet blocks (refused with a message).  A floating
+block reaches its Archimedes draft and then keeps sinking slowly
+(tests/fluid_solid/test_wet_blocks.py, a strict xfail).  The watch counts a
+fluid particle inside a block as outside the walls.
 """
 from __future__ import annotations
 

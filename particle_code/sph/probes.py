@@ -181,6 +181,17 @@ class KineticEnergyProbe(_Probe):
         return float(0.5 * np.sum(f["mass"] * np.einsum("ij,ij->i", f["velocity"], f["velocity"])))
 
 
+class VolumeProbe(_Probe):
+    """sum_a m_a / rho_a (m^3): the volume the fluid fills (with its compression)."""
+
+    unit = "m^3"
+    doc = "fluid volume"
+
+    def sample(self, state, t):
+        f = state.fluid
+        return float(np.sum(f["mass"] / f["density"]))
+
+
 class MomentumProbe(_Probe):
     """sum_a m_a v_a (kg m/s) of the fluid, a vector."""
 
@@ -201,6 +212,7 @@ PROBE_KINDS = {
     "water_height": WaterHeightProbe,
     "max_speed": MaxSpeedProbe,
     "kinetic_energy": KineticEnergyProbe,
+    "volume": VolumeProbe,
     "momentum": MomentumProbe,
     "energy_budget": EnergyBudgetProbe,
     "overflow": OverflowProbe,

@@ -56,6 +56,7 @@ PROBES = {
                      "top": Float(default=None, unit="m", doc="upper end of the gauge; default the highest particle")},
     "max_speed": {},
     "kinetic_energy": {},
+    "volume": {},
     "momentum": {},
     "energy_budget": {},
     "overflow": {},

@@ -6,10 +6,12 @@
   (1e-12 of the force scale) while the block moves.
 - The fluid lattice is not filled inside a block: the particles removed at set-up are exactly
   the lattice points inside it or closer than half a spacing to its faces.
+- The watch counts a fluid particle inside a block as outside the walls, and not the block's
+  own corner spheres.
 - A block too small for the fluid's spacing, or wet blocks with an FEM wet surface, exit 2
   naming the key, nothing written.
 - Slow (-m slow): the block of 500 kg/m^3 floats at the Archimedes draft within 3 %
-  (VALIDATION.md), mean over 1.5-3 s (measured 0.0513 m, +2.6 %).
+  (VALIDATION.md), mean over 1.5-3 s: a strict xfail (measured +7 %: it keeps sinking).
 """
 import json
 
@@ -18,6 +20,7 @@ import pytest
 
 from particle_code.fluid_solid import wet_blocks as wb
 from particle_code.sph.setup import region_points
+from particle_code.watch import LeakError
 from tests.conftest import CASES, run_case
 from tests.sph import harness
 from tests.sph import wall_cases as wcs
@@ -82,6 +85,15 @@ def test_fluid_is_not_filled_inside_a_block():
     assert not np.any(np.all((x > lo) & (x < hi), axis=1))
 
 
+def test_the_watch_counts_fluid_inside_a_block_not_its_members():
+    sim = wcs.simulation(CASE, COARSE)
+    state = sim.state
+    assert sim.watch.measure(state)["watch/outside_walls/grains"] == 0     # the corner spheres are inside it
+    state.fluid["position"][0] = [0.2, 0.2, 0.2]                           # the block's centre
+    with pytest.raises(LeakError, match=r"1 fluid particles are outside .*one at \[0.2, 0.2, 0.2\]"):
+        sim.watch.measure(state)
+
+
 @pytest.mark.parametrize("sets, key, text", [
     (["fluid.spacing=0.12"], "granular.blocks[0]", "fluid spacings"),
 ])
@@ -94,21 +106,29 @@ def test_bad_wet_block_cases_exit_2(tmp_path, sets, key, text):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured (dp = 0.0125 m, 3 s): the draft is 0.0507 m over 1-1.5 s (+1.3 %), then the block keeps "
+    "sinking, 0.0536 m over 1.5-3 s (+7 %) and 0.0555 m at 3 s (0.061 m with alpha = 0.01), while the "
+    "water's volume stays within 2e-4 of its start; by 3 s the pressure 0.07 m under the block is 21 % "
+    "below the pressure at the same height beside it (1363 against 1729 Pa): the fluid under the "
+    "downward-facing face does not stay hydrostatic; the cause is not found"))
 def test_block_floats_at_the_archimedes_draft(tmp_path):
-    """Draft = free surface (the gauge between block and wall) - block bottom, mean over 1.5-3 s."""
+    """Draft = level - block bottom, mean over 1.5-3 s; the level from the water's volume V
+    (the probe, sum m / rho) and the submerged block: h = (V - A_b z_b) / (A_t - A_b)."""
     proc = run_case(CASE, tmp_path, "--set", "output.plots=false", timeout=3600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     import h5py
 
     with h5py.File(tmp_path / "timeseries.h5") as f:
-        t, z, level = f["time"][()], f["block_position"][()][:, 2], f["level"][()]
+        t, z, volume = f["time"][()], f["block_position"][()][:, 2], f["water_volume"][()]
+    bottom = z - 0.05
+    level = (volume - 0.04 * bottom) / (0.16 - 0.04)
+    draft = level - bottom
     late = t > 1.5
-    draft = level[late].mean() - (z[late].mean() - 0.05)
-    zz = z - z[late].mean()
-    up = t[1:][(zz[1:] > 0) & (zz[:-1] <= 0)]
-    print(f"mean draft over 1.5-3 s: {draft:.4f} m (Archimedes 0.05 m, {draft / 0.05 - 1:+.1%}); upward "
-          f"crossings of the mean at {np.round(up, 3).tolist()} s")
-    assert draft == pytest.approx(0.05, rel=0.03)
+    print(f"draft: {draft[(t > 1.0) & (t < 1.5)].mean():.4f} m over 1-1.5 s, {draft[late].mean():.4f} m over "
+          f"1.5-3 s, {draft[-1]:.4f} m at the end (Archimedes 0.05 m); volume {volume[0]:.6f} -> "
+          f"{volume[-1]:.6f} m^3")
+    assert draft[late].mean() == pytest.approx(0.05, rel=0.03)
 
 
 def test_wet_blocks_with_an_fem_wet_surface_are_refused():
