@@ -107,7 +107,7 @@ def test_bad_wet_block_cases_exit_2(tmp_path, sets, key, text):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured (dp = 0.0125 m, 3 s): the draft is 0.0507 m over 1-1.5 s (+1.3 %), then the block keeps "
+    "measured (dp = 0.0125 m, 3 s): the draft is 0.0508 m over 1-1.5 s (+1.6 %), then the block keeps "
     "sinking, 0.0536 m over 1.5-3 s (+7 %) and 0.0555 m at 3 s (0.061 m with alpha = 0.01), while the "
     "water's volume stays within 2e-4 of its start; by 3 s the pressure 0.07 m under the block is 21 % "
     "below the pressure at the same height beside it (1363 against 1729 Pa): the fluid under the "
