@@ -111,7 +111,10 @@ def test_bad_wet_block_cases_exit_2(tmp_path, sets, key, text):
     "sinking, 0.0536 m over 1.5-3 s (+7 %) and 0.0555 m at 3 s (0.061 m with alpha = 0.01), while the "
     "water's volume stays within 2e-4 of its start; by 3 s the pressure 0.07 m under the block is 21 % "
     "below the pressure at the same height beside it (1363 against 1729 Pa): the fluid under the "
-    "downward-facing face does not stay hydrostatic; the cause is not found"))
+    "downward-facing face does not stay hydrostatic.  At dp = 0.025 m (draft over 0.5-3 s per 0.5 s): "
+    "0.042 -> 0.056 m as cased; without wall_repulsion 0.062 -> 0.111 m (the block sinks through: the "
+    "repulsion, not the wall-weight pressure, carries much of it); with mirror = particle 0.024 -> "
+    "0.030 m (too high); the hydrostatic mirror under-supports a downward-facing face"))
 def test_block_floats_at_the_archimedes_draft(tmp_path):
     """Draft = level - block bottom, mean over 1.5-3 s; the level from the water's volume V
     (the probe, sum m / rho) and the submerged block: h = (V - A_b z_b) / (A_t - A_b)."""
