@@ -31,7 +31,7 @@ class WallCandidates(NamedTuple):
     start: np.ndarray          # (S + 1,) int64 their rows in ``cell``
     cell: np.ndarray           # (M,) int64 candidate cells of each point, increasing
     n_cells: int               # cells of the mesh they were made for
-    n_points: int = -1         # points they were made for
+    n_points: int              # points they were made for
     origin: np.ndarray | None = None  # (n,) each current point's index when they were made (followed rows)
 
     @property
@@ -40,7 +40,7 @@ class WallCandidates(NamedTuple):
 
     def rows(self, n: int) -> np.ndarray:
         """(n,) int64: each of the n current points' row in ``start``, -1 for one without candidates."""
-        rows = np.full(max(self.n_points, n) if self.origin is None else self.n_points, -1, dtype=np.int64)
+        rows = np.full(self.n_points, -1, dtype=np.int64)
         rows[self.sphere] = np.arange(len(self.sphere), dtype=np.int64)
         rows = rows if self.origin is None else rows[self.origin]
         if rows.shape[0] != n:
