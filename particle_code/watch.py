@@ -35,7 +35,7 @@ from numba import njit, prange
 from scene.schema import Choice, Int, Section
 
 from .walls.query.cells import closest_point_on_cell
-from .walls.schema import BODY_REGION
+from .walls.schema import body_regions
 
 SECTIONS = {"watch": Section(doc="what a run checks on itself at every probe sample", fields={
     "leak": Choice(default="stop", choices=("stop", "report"),
@@ -290,7 +290,7 @@ class RunWatch:
         if self.parity is None or not np.array_equal(self.parity["vertices"], walls.vertices):
             # again when the walls move.  The faces of wetted blocks: the fluid is outside them (an
             # obstacle), the grains hold the blocks' own members inside them (no part)
-            bodies = [k for k, n in enumerate(walls.region_names) if n.startswith(BODY_REGION)]
+            bodies = body_regions(walls)
             self.parity = {"vertices": walls.vertices.copy(),
                            "fluid": WallParity(walls, self.obstacles + bodies),
                            "grains": WallParity(walls, self.obstacles, bodies)}

@@ -48,7 +48,7 @@ from .laws import H_DELTA, HISTORY_WIDTH, contact_law, contact_release, contact_
 from ..walls.loads import scatter_contact_reactions
 from ..walls.loads import wall_loads as wall_vertex_loads
 from ..walls.query import WallCandidateList, build_wall_bins, candidate_contacts, refresh_wall_bins
-from ..walls.schema import BODY_REGION
+from ..walls.schema import body_regions
 
 
 @njit(cache=True)
@@ -268,7 +268,7 @@ class SphereWallContact(Effect):
             self.bins = build_wall_bins(mesh, self.rmax + self.candidates.skin, self.params["skin"] * self.rmax)
             self.candidates.lists = None
             # the faces of wetted blocks are walls of the fluid only: grains touch them through block_contact
-            body = [k for k, n in enumerate(mesh.region_names) if n.startswith(BODY_REGION)]
+            body = body_regions(mesh)
             self.body_cell = np.isin(mesh.cell_region, body) if body else None
         elif mesh.vertices is not self._vertices:
             self.bins = refresh_wall_bins(self.bins, mesh)

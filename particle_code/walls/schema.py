@@ -28,6 +28,11 @@ from .mesh import WallMesh
 
 GENERATED = ("box", "rectangle", "cylinder", "sphere", "circle")
 BODY_REGION = "body:"   # prefix of the region of a body's faces that the fluid sees (fluid_solid.wet_blocks)
+
+
+def body_regions(mesh) -> list[int]:
+    """The regions of ``mesh`` that hold a wetted body's faces (named ``BODY_REGION`` + its name)."""
+    return [k for k, name in enumerate(mesh.region_names) if name.startswith(BODY_REGION)]
 SHAPE_DIMENSION = {"box": 3, "cylinder": 3, "sphere": 3, "file": 3, "fem_interface": 3,
                    "rectangle": 2, "circle": 2}
 
