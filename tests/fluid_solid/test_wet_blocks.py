@@ -109,9 +109,7 @@ def test_bad_wet_block_cases_exit_2(tmp_path, sets, key, text):
 @pytest.mark.xfail(strict=True, reason=(
     "measured (dp = 0.0125 m, 3 s): the draft is 0.0508 m over 1-1.5 s (+1.6 %), then the block keeps "
     "sinking, 0.0536 m over 1.5-3 s (+7 %) and 0.0555 m at 3 s (0.061 m with alpha = 0.01), while the "
-    "water's volume stays within 2e-4 of its start; by 3 s the pressure 0.07 m under the block is 21 % "
-    "below the pressure at the same height beside it (1363 against 1729 Pa): the fluid under the "
-    "downward-facing face does not stay hydrostatic.  At dp = 0.025 m (draft over 0.5-3 s per 0.5 s): "
+    "water's volume stays within 2e-4 of its start.  At dp = 0.025 m (draft over 0.5-3 s per 0.5 s): "
     "0.042 -> 0.056 m as cased; without wall_repulsion 0.062 -> 0.111 m (the block sinks through: the "
     "repulsion, not the wall-weight pressure, carries much of it); with mirror = particle 0.024 -> "
     "0.030 m (too high); the hydrostatic mirror under-supports a downward-facing face"))
