@@ -121,8 +121,8 @@ class Simulation:
         if wets_blocks(case) and state.grains is not None:
             # the blocks displace the fluid they are placed in, and are walls of it
             check_blocks(case, state.grains.bodies)
-            carve_fluid(state.fluid, state.grains.bodies, case["fluid"]["spacing"])
-            bodies = block_surfaces(case, state.grains.bodies)
+            bodies = block_surfaces(state.grains.bodies)
+            carve_fluid(state.fluid, bodies, case["fluid"]["spacing"])
         if case.get("walls") or bodies:
             from .walls.schema import build_walls
 

@@ -44,10 +44,8 @@ def wets_blocks(case: dict) -> bool:
     return "wet_blocks" in case.get("effects", {})
 
 
-def block_surfaces(case: dict, bodies) -> list[WallMesh]:
+def block_surfaces(bodies) -> list[WallMesh]:
     """The wetted blocks' faces where the blocks are now, one mesh (region ``body:<name>``) each."""
-    if not wets_blocks(case) or bodies is None:
-        return []
     return [WallMesh(bodies.world_vertices(i), blk["faces"], bodies.world_vertex_velocities(i),
                      region_names=[BODY_REGION + bodies.names[blk["body"]]])
             for i, blk in enumerate(bodies.blocks)]
@@ -72,14 +70,15 @@ def check_blocks(case: dict, bodies) -> None:
                             f"{MIN_EDGE_SPACINGS:g} spacings (refine fluid.spacing or enlarge the block)")
 
 
-def carve_fluid(fluid, bodies, spacing: float) -> int:
-    """Remove the fluid particles inside any block (ray parity of its closed faces) or closer than
-    half a ``spacing`` (m) to its faces, as a fluid region keeps from a wall; returns how many."""
-    if fluid is None or bodies is None or not bodies.blocks or fluid.count == 0:
+def carve_fluid(fluid, surfaces, spacing: float) -> int:
+    """Remove the fluid particles inside any block (ray parity of its closed faces, ``surfaces`` from
+    ``block_surfaces``) or closer than half a ``spacing`` (m) to its faces, as a fluid region keeps
+    from a wall; returns how many."""
+    if fluid is None or not surfaces or fluid.count == 0:
         return 0
     x = fluid["position"]
     inside = np.zeros(fluid.count, bool)
-    for mesh in (WallMesh(bodies.world_vertices(i), blk["faces"]) for i, blk in enumerate(bodies.blocks)):
+    for mesh in surfaces:
         inside |= WallParity(mesh, obstacle_regions=[0]).outside(x)
         inside |= distance_to_walls(x, mesh.vertices, mesh.cells) < 0.5 * spacing * (1 - 1e-9)
     if inside.any():
