@@ -43,7 +43,7 @@ class ParticleState:
 
     __slots__ = ("case", "dim", "t", "steps", "fluid", "grains", "boundary", "walls", "interface",
                  "decomposition", "gravity", "fluid_constants", "ground_motion", "tank_rotation", "sph",
-                 "wall_sph", "wall_tables", "wall_quadrant_tables", "wall_loads", "overflow")
+                 "wall_sph", "wall_tables", "wall_quadrant_tables", "wall_loads", "overflow", "pressure_solve")
 
     def __init__(self, case: dict):
         self.case = case
@@ -77,6 +77,7 @@ class ParticleState:
         self.wall_quadrant_tables = None
         self.wall_loads = None     # walls.loads: forces on the wall vertices this step
         self.overflow = None       # sph.overflow.OverflowLedger: the fluid that has left the tank
+        self.pressure_solve = None  # sph.projection.PressureSolve: the last pressure Poisson solve
 
     def particle_sets(self) -> list:
         return [s for s in (self.fluid, self.grains) if s is not None]
@@ -487,6 +488,8 @@ class Simulation:
         out["watch"] = self.watch.report()
         if self.state.walls is not None:
             out["particles"]["wall_cells"] = int(len(self.state.walls.cells))
+        if self.state.pressure_solve is not None:
+            out["pressure_solve"] = self.state.pressure_solve.report()
         if error:
             out["error"] = error
         return out

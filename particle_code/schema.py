@@ -54,6 +54,9 @@ def check_case(case: dict, file: str | None) -> None:
         if p["kind"] == "overflow" and "overflow" not in case["effects"]:
             raise CaseError(file, f"probes[{i}].kind", "\"overflow\" records what effect overflow removes; "
                                                        "the case has no [effects.overflow]")
+        if p["kind"] == "pressure_solve" and "projection" not in case["effects"]:
+            raise CaseError(file, f"probes[{i}].kind", "\"pressure_solve\" records the solves of effect "
+                                                       "projection, which is off")
         if p["kind"] == "energy_budget" and "overflow" in case["effects"]:
             raise CaseError(file, f"probes[{i}].kind", "the energy budget assumes the fluid keeps its mass; "
                                                        "effect overflow takes fluid out of the run")

@@ -54,7 +54,9 @@ def fluid_constants(case: dict) -> Fluid:
     dim = case["case"]["dimension"]
     kernel = KERNELS[f["kernel"]]
     h = f["spacing"] * f["smoothing_ratio"]
-    c0 = f["sound_speed"] if f["sound_speed"] is not None else 10.0 * f["expected_max_speed"]
+    # the projection scheme needs no sound speed: c0 (and B) are NaN when the case gives none
+    c0 = (f["sound_speed"] if f["sound_speed"] is not None
+          else 10.0 * f["expected_max_speed"] if f["expected_max_speed"] is not None else float("nan"))
     per = np.zeros(dim) if f["periodic_length"] is None else np.array(f["periodic_length"], dtype=float)
     org = np.zeros(dim) if f["periodic_origin"] is None else np.array(f["periodic_origin"], dtype=float)
     return Fluid(dim=dim, rho0=f["rest_density"], dp=f["spacing"], h=h, kernel=kernel,

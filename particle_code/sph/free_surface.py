@@ -60,8 +60,9 @@ def add_wall_sheets(dim, count, dist, Gs, Zsum, conc, div):
             div[i] += dist[i, k] * Gs[i, k]
 
 
-def surface_sums(state):
-    """(C_a / C_full, div r_a) of every fluid particle, with the walls standing in for fluid."""
+def surface_sums(state, wall_mass=None):
+    """(C_a / C_full, div r_a) of every fluid particle, with the walls standing in for fluid (with
+    ``wall_mass`` in place of the wall particles' masses: 0 leaves a wall particle out)."""
     ctx = context(state)
     fl, f = ctx.fl, state.fluid
     code, ws, _, _ = kernel_args(fl)
@@ -72,7 +73,7 @@ def surface_sums(state):
     sum_pairs(ctx, x, x, ctx.ff, terms, sums)
     if ctx.boundary is not None:
         b = ctx.boundary.pset
-        vb = b["mass"] / fl.rho0
+        vb = (b["mass"] if wall_mass is None else wall_mass) / fl.rho0
         sum_pairs(ctx, x, b["position"], ctx.fb, [PairTerm(volume_weight, "conc", (vb,)),
                                                   PairTerm(position_divergence, "div", (vb,))], sums)
     if "wall_weight" in state.case["effects"]:

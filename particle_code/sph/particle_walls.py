@@ -6,7 +6,7 @@ extrapolated from the fluid each step, which balances the fluid pressure and the
 body force at the wall (Adami, Hu & Adams 2012, JCP 231:7057, eq. 27)::
 
     p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf] / sum_f W_wf
-    rho_w = rho0 (1 + (p_w - p_b)/B)^(1/7)                          (inverse Tait)
+    rho_w = rho0 (1 + (p_w - p_b)/B)^(1/7)                          (inverse Tait; rho0 with projection)
     v~_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf                       (no slip, eq. 22-23)
 
 Pa, kg/m^3, m/s.  Continuity, pressure and artificial viscosity use the prescribed
@@ -81,7 +81,8 @@ def extrapolated_state(sw, sp, sv, vw, rho0, B, background, pw, rhow, vt):
         if sw[i] > 0.0:
             p = sp[i] / sw[i]
             pw[i] = p
-            rhow[i] = rho0 * max(1.0 + (p - background) / B, 1e-6) ** (1.0 / 7.0)
+            # B is NaN without a sound speed (projection): the walls keep rho0
+            rhow[i] = rho0 * max(1.0 + (p - background) / B, 1e-6) ** (1.0 / 7.0) if B > 0.0 else rho0
             for q in range(dim):
                 vt[i, q] = 2.0 * vw[i, q] - sv[i, q] / sw[i]
         else:
@@ -161,7 +162,7 @@ class ParticleWalls(Effect):
     name = "particle_walls"
     phase = "after_step"
     needs = ("fluid",)
-    requires = ("fluid_neighbours", "tait_eos")
+    requires = ("fluid_neighbours",)   # and a pressure scheme: tait_eos or projection (schema)
     parameters = {
         "layers": Int(default=None, min=1, doc="wall thickness in spacings; default: enough to cover the support"),
         "regions": SectionList(kind_key="shape", variants=_REGIONS,

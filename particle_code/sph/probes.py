@@ -207,6 +207,20 @@ class MomentumProbe(_Probe):
         return (f["mass"][:, None] * f["velocity"]).sum(axis=0)
 
 
+class PressureSolveProbe(_Probe):
+    """The last pressure Poisson solve of ``projection``: iterations, relative residual, tolerance, unknowns,
+    free-surface (Dirichlet) particles."""
+
+    doc = "pressure Poisson solve"
+    components = ["iterations", "residual", "tolerance", "unknowns", "surface_particles"]
+    units = {"iterations": "1", "residual": "1", "tolerance": "1", "unknowns": "1", "surface_particles": "1"}
+
+    def sample(self, state, t):
+        s = state.pressure_solve
+        return {"iterations": s.iterations, "residual": s.residual, "tolerance": s.tolerance,
+                "unknowns": s.unknowns, "surface_particles": s.surface}
+
+
 PROBE_KINDS = {
     "pressure": PressureProbe,
     "water_height": WaterHeightProbe,
@@ -216,4 +230,5 @@ PROBE_KINDS = {
     "momentum": MomentumProbe,
     "energy_budget": EnergyBudgetProbe,
     "overflow": OverflowProbe,
+    "pressure_solve": PressureSolveProbe,
 }

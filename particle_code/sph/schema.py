@@ -60,6 +60,7 @@ PROBES = {
     "momentum": {},
     "energy_budget": {},
     "overflow": {},
+    "pressure_solve": {},
 }
 
 
@@ -69,10 +70,21 @@ def check_case(case: dict, file: str | None) -> None:
     if fluid is None:
         return
     dim = case["case"]["dimension"]
-    if fluid["sound_speed"] is None and fluid["expected_max_speed"] is None:
-        raise CaseError(file, "fluid.sound_speed", "missing; give sound_speed or expected_max_speed")
+    effects = case.get("effects", {})
+    compressible = [e for e in ("tait_eos", "artificial_viscosity", "wall_viscosity") if e in effects]
+    if fluid["sound_speed"] is None and fluid["expected_max_speed"] is None and (
+            compressible or "projection" not in effects):
+        raise CaseError(file, "fluid.sound_speed", "missing; give sound_speed or expected_max_speed"
+                        + (f" ({', '.join(compressible)} use c0)" if compressible else ""))
     if fluid["sound_speed"] is not None and fluid["expected_max_speed"] is not None:
         raise CaseError(file, "fluid.expected_max_speed", "give either sound_speed or expected_max_speed, not both")
+    if "particle_walls" in effects and not ("tait_eos" in effects or "projection" in effects):
+        raise CaseError(file, "effects.particle_walls", "needs a pressure scheme for the wall pressure: add "
+                                                        "[effects.tait_eos] or [effects.projection]")
+    proj = effects.get("projection")
+    if proj is not None and proj.get("solver") == "cg" and "particle_walls" in effects:
+        raise CaseError(file, "effects.projection.solver", "cg needs a symmetric system; the particle walls' rows "
+                                                           "are not: use bicgstab or gmres")
     if not fluid["regions"]:
         raise CaseError(file, "fluid.regions", "missing; the fluid needs at least one [[fluid.regions]]")
     for i, reg in enumerate(fluid["regions"]):

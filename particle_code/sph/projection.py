@@ -1,0 +1,451 @@
+"""Incompressible SPH by projection (effect ``projection``): a pressure Poisson equation each step.
+
+The second pressure scheme, next to the weakly compressible one (``tait_eos`` +
+``pressure_gradient`` + ``leapfrog``), which it excludes; it needs no sound speed.  One step
+from x^n, v^n (Cummins & Rudman 1999, JCP 152:584; Shao & Lo 2003, Adv. Water Res. 26:787):
+
+1. predictor: v* = v^n + dt a*, with a* the step's body and viscous accelerations
+   (the ``forces`` phase: gravity, laminar viscosity, ...; no pressure);
+2. pressure Poisson equation (Morris 1997 Laplacian, rho = rho0)::
+
+       lap p_i = sum_j 2 V_j (p_i - p_j) F_ij r^2/(r^2 + 0.01 h^2) = rho0 S_i
+
+   with the source term chosen in the case (``source_term``):
+
+   - ``"velocity_divergence"``: S = div v*_i / dt (Cummins & Rudman 1999),
+     div v*_i = -sum_j V_j (v*_i - v*_j) . grad_i W_ij;
+   - ``"density_invariance"``: S = (1 - C*_i) / dt^2 (Shao & Lo 2003), C*_i the kernel
+     sum at the predicted positions x^n + dt v* over that of a full lattice (rho*/rho0);
+   - ``"mixed"``: S = div v*_i / dt + gamma (1 - C^n_i) / dt^2, the velocity-divergence
+     term with the density error of the step's start relaxed at the rate ``relaxation``
+     = gamma (Tanaka & Masunaga 2010, JCP 229:4279; Kondo & Koshizuka 2011, IJNMF 65:638;
+     gamma = 0.01 by default, the order of their values).
+
+   The density terms aim at C = 1 only where the support is full; a particle whose
+   support a free surface cuts keeps its C (its C < 1 is where it is, not a compression:
+   aiming at 1 there sucked the surface layer into the one below);
+3. corrector: v^{n+1} = v* - (dt/rho0) grad p, x^{n+1} = x^n + dt v^{n+1}, grad p in the
+   symmetric form (``pressure_gradient``'s pair law; momentum to round-off) divided by the
+   full lattice's moment m (``lattice_moment``; 0.9974 at h = 1.5 dp), so that a linear
+   pressure on the lattice is exact.  The renormalised difference form (Bonet & Lok 1999),
+   exact for a linear pressure on any packing, was tried and blew the column at rest up
+   within 1 s (it is not the adjoint of the divergence: the step does not conserve energy).
+
+Free surface (``free_surface``):
+
+- ``"mirror"`` (default): every particle is an unknown.  Where a free surface cuts a
+  particle's support (void weight C_full - C above ``MIRROR_MIN_VOID``), the void is
+  filled with the odd mirror of its pressure about the surface, p(s) = p_i (1 - s.n/d_i),
+  so that p = 0 on the surface itself: d_i from the void weight by the flat table of the
+  lattice (``wall_tables.lattice_wall_tables``: void particles at (j + 1/2) dp past the
+  surface, exact for a lattice row), n_i from the gradient of C.  Its Laplacian row gains
+  p_i |m_i| / d_i (m_i = sum_j c_ij (x_j - x_i), the void's moment being -m_i), and its
+  pressure force the difference between the odd mirror and the symmetric form's implicit
+  void p = -p_i (``add_surface_mirror``).  Hydrostatic pressure is then exact on the
+  lattice to round-off, surface particles included;
+- ``"dirichlet"`` (the thesis's): p = 0 on the particles whose kernel sum C^n
+  (``free_surface.surface_sums``) is below ``free_surface_threshold`` (0.95-0.97).  The
+  surface then sits on the top particle row, dp/2 below the liquid's surface: the column
+  comes out dp/(2H) short (2.5 % at H/dp = 20), and the cut supports of the rows below
+  the flagged one leave the surface layer out of balance.
+
+Particle walls (``particle_walls``) are unknowns of the same system: each wall particle's
+row is Adami et al.'s (2012) extrapolation with the acceleration the wall must give the
+fluid, (v*_f - v_w)/dt in place of g - a_w (the projection's Neumann condition
+dp/dn = rho0 (v* - v_w) . n / dt; = rho0 g . n for liquid at rest):
+
+    p_w sum_f W_wf - sum_f W_wf p_f = rho0 sum_f W_wf (v*_f - v_w)/dt . (x_w - x_f),
+
+and the divergence of v* sees the wall particles with v* extrapolated to them (the wall
+rows carry the flux; with v_w there it counted twice: the column came out 1.5 x
+hydrostatic).  A wall cannot pull the liquid: a wall particle whose extrapolated
+pressure is negative (above the free surface, or where the liquid leaves the wall) is
+dry: held at p = 0 and left out of the fluid's sums (its volume taken as 0), so that the
+liquid there sees air.  The step solves again while the set changes (at most
+``MAX_WALL_PASSES`` solves; 2.4 a step in the dam break): with the set one step late, or
+late only for the walls drying, the dam break blew up at the wall impact.  Without it the dry wall above the column's surface drew the liquid
+up (corner speeds 0.09 m/s after 2 s).  The wall rows make the system unsymmetric
+(BiCGSTAB or GMRES; CG only without particle walls; a BiCGSTAB that breaks down hands
+over to GMRES from its best iterate).  Walls of triangle patches
+(``wall_weight``) are not yet supported (the case is refused).
+
+The matrix is assembled in CSR by a numba kernel over the step's pair lists and solved
+by scipy (``pressure_poisson``) with a Jacobi or an algebraic-multigrid preconditioner (pyamg, Ruge-Stuben,
+built anew each solve), warm-started from the last pressure.  A solve that does not
+reach ``tolerance`` (relative residual ||b - A p|| / ||b||) in ``max_iterations`` ends the
+run with the step and the residual.  Each solve's iterations and residual are on
+``state.pressure_solve`` (probe kind ``pressure_solve``), with the seconds spent in the
+predictor, assembly, solve and corrector.
+
+Time step (raw, times ``time.cfl``): min(h / |v|max, sqrt(h / |a*|max)) (CFL and force
+limits; no sound speed), with ``laminar_viscosity``'s 0.5 h^2/nu beside it.
+Units: Pa, m/s, s.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse
+from numba import njit
+
+from scene.effects import Effect, register
+from scene.schema import Choice, Float, Int
+
+from .consistent_pressure import flat_distance
+from .continuity import continuity_pair
+from .free_surface import surface_sums
+from .kernels import shape_w
+from .neighbour_search import context
+from .pair_engine import SCALAR, PairTerm, pair_law, sum_pairs
+from .pairs import kernel_args, relative
+from .particle_walls import velocity_sum_pair, weight_pair
+from .pressure_gradient import pressure_pair
+from .pressure_poisson import PressureSolve, assemble_poisson, extrapolate_walls, solve_system
+from .sums import volume_gradient, volume_moment, volume_weight
+from . import wall_tables as wt
+
+SOURCE_TERMS = ("velocity_divergence", "density_invariance", "mixed")
+MAX_WALL_PASSES = 3        # solves of a step while the set of dry wall particles changes
+MIN_SURFACE_DISTANCE = 0.25     # dp: the nearest a particle's free surface is taken to be
+MIRROR_MIN_VOID = 1e-3     # void weight (of a full support's) from which a particle gets the surface mirror
+
+
+@dataclass
+class PressureSystem:
+    """What the corrector needs from the solve: the kernel arguments, the wall masses with the dry ones 0, each
+    particle's distance to the free surface (0: full support)."""
+
+    kernel: tuple
+    wall_mass: np.ndarray | None
+    void_distance: np.ndarray
+
+
+@pair_law(SCALAR)
+def approach_pair(i, j, dx, dy, dz, r2, r, W, F, a):
+    """max(0, m_j (v_i - v_j) . x_ij F) (kg/(m^3 s)): the continuity term of a dry wall particle, counted only
+    while the liquid closes in on it; a = (v, v of the walls, m of the walls)."""
+    v, vs, ms = a
+    wx, wy, wz = relative(v, i, vs, j)
+    return max(0.0, ms[j] * F * (wx * dx + wy * dy + wz * dz))
+
+
+def wall_velocity(ctx, b, v_star, x) -> np.ndarray:
+    """v* extrapolated to the wall particles (Shepard; m/s): the divergence sees no jump at the wall, whose
+    flux the wall rows carry."""
+    sums = {"w": np.zeros(b.count), "v": np.zeros((b.count, x.shape[1]))}
+    sum_pairs(ctx, b["position"], x, ctx.bf, [PairTerm(weight_pair, "w", ()),
+                                              PairTerm(velocity_sum_pair, "v", (v_star,))], sums)
+    w = sums["w"][:, None]
+    return np.divide(sums["v"], w, out=np.zeros_like(sums["v"]), where=w > 0)
+
+
+@njit(cache=True)
+def surface_distance(void, q0, dq, ztab, h, min_void, min_distance):
+    """Distance (m) to the free surface of the particles whose void weight C_full - C exceeds ``min_void``, from
+    the flat table of the void's weight against distance, at least ``min_distance`` (0 elsewhere).  The floor
+    is for a particle with more than half its support empty (a splash, a thin jet), where the flat table
+    reads a negative distance: without a mirror term such a particle had only its wall neighbours' rows
+    and the system was singular (the dam break at the wall impact)."""
+    out = np.zeros(void.shape[0])
+    for i in range(void.shape[0]):
+        if void[i] > min_void:
+            out[i] = max(h * flat_distance(void[i], q0, dq, ztab), min_distance)
+    return out
+
+
+@njit(cache=True, fastmath=True)
+def predict(v, a, dt, out):
+    """out = v + dt a (m/s); returns max |a|^2 and max |out|^2."""
+    amax = 0.0
+    vmax = 0.0
+    for i in range(v.shape[0]):
+        sa = 0.0
+        sv = 0.0
+        for k in range(v.shape[1]):
+            out[i, k] = v[i, k] + dt * a[i, k]
+            sa += a[i, k] * a[i, k]
+            sv += out[i, k] * out[i, k]
+        amax = max(amax, sa)
+        vmax = max(vmax, sv)
+    return amax, vmax
+
+
+@njit(cache=True, fastmath=True)
+def correct_and_drift(x, v, v_star, ap, dt, origin, period):
+    """v = v* + dt a_p; x += dt v; wrap periodic axes.  Returns max |v|^2."""
+    vmax = 0.0
+    for i in range(x.shape[0]):
+        s = 0.0
+        for k in range(x.shape[1]):
+            v[i, k] = v_star[i, k] + dt * ap[i, k]
+            x[i, k] += dt * v[i, k]
+            if period[k] > 0.0:
+                x[i, k] = origin[k] + (x[i, k] - origin[k]) % period[k]
+            s += v[i, k] * v[i, k]
+        vmax = max(vmax, s)
+    return vmax
+
+
+def lattice_moment(fl) -> float:
+    """m of a full support on the fluid's lattice, sum_j V_j grad_i W_ij (x) (x_j - x_i) = m I (dimensionless;
+    1 for the continuous integral, 0.9974 for Wendland C2 at h = 1.5 dp).  The symmetric form's gradient of a
+    linear pressure is m grad p: divided by m, the column at rest balances gravity exactly on the lattice."""
+    n = int(np.ceil(fl.support / fl.dp)) + 1
+    ax = np.arange(-n, n + 1) * fl.dp
+    grid = np.stack(np.meshgrid(*([ax] * fl.dim), indexing="ij"), axis=-1).reshape(-1, fl.dim)
+    r = np.linalg.norm(grid, axis=1)
+    fac = np.array([fl.kernel.fac[fl.dim](float(ri), fl.h) if ri > 0 else 0.0 for ri in r])
+    return float(-(fl.dp ** fl.dim) * np.sum(fac * grid[:, 0] ** 2))
+
+
+@njit(cache=True)
+def add_surface_mirror(p, void_distance, grad_c, moment, inv_rho0, m_full, acc):
+    """The symmetric form's void is the mirror -p_i; the PPE's is the odd mirror p_i (1 - s.n/d) (p = 0 on the
+    surface): acc_i += p_i/rho0 [2 grad C_i + (m_full I - M_i) n_i / d_i], n_i = -grad C_i / |grad C_i|, for
+    the particles whose support the surface cuts (void_distance > 0; m/s^2; before the division by m_full).
+    From sum_void V grad W = -grad C and sum_void V grad W (x) s = m_full I - M (a full support's moment)."""
+    n, dim = acc.shape
+    for i in range(n):
+        d = void_distance[i]
+        if d <= 0.0:
+            continue
+        gn = 0.0
+        for a in range(dim):
+            gn += grad_c[i, a] * grad_c[i, a]
+        if gn == 0.0:
+            continue
+        gn = np.sqrt(gn)
+        for a in range(dim):
+            t = 2.0 * grad_c[i, a]
+            for e in range(dim):
+                t += ((m_full if a == e else 0.0) - moment[i, a, e]) * (-grad_c[i, e] / gn) / d
+            acc[i, a] += p[i] * inv_rho0 * t
+
+
+@register
+class Projection(Effect):
+    """Projection ISPH: predictor, pressure Poisson equation, corrector (the fluid's integrator)."""
+
+    name = "projection"
+    phase = "integrate"
+    needs = ("fluid",)
+    requires = ("fluid_neighbours",)
+    excludes = ("leapfrog", "tait_eos", "pressure_gradient", "continuity_density", "delta_sph",
+                "consistent_pressure", "wall_weight", "artificial_viscosity")
+    parameters = {
+        "source_term": Choice(default="mixed", choices=SOURCE_TERMS,
+                              doc="right-hand side of the pressure Poisson equation (module docstring)"),
+        "relaxation": Float(default=0.01, min=0.0, max=1.0,
+                            doc="gamma of the mixed source term: the share of the density error of the step's "
+                                "start corrected per step"),
+        "free_surface": Choice(default="mirror", choices=("dirichlet", "mirror"),
+                               doc="dirichlet: p = 0 on the flagged particles (the thesis); mirror: every particle "
+                                   "an unknown, the cut part of its support filled by the odd mirror of its "
+                                   "pressure about the surface (p = 0 on it), the surface distance from the kernel sum"),
+        "free_surface_threshold": Float(default=0.95, positive=True, max=1.0,
+                                        doc="the free-surface particles: kernel sum over a full lattice's below this "
+                                            "(the thesis: 0.95-0.97); dirichlet: their p = 0; both: the density "
+                                            "terms hold their kernel sum instead of aiming at 1, and the "
+                                            "free_surface field"),
+        "negative_pressure": Choice(default="keep", choices=("keep", "zero"),
+                                    doc="zero: the solved pressure's negative values set to 0 before the force "
+                                        "(the liquid takes no tension; MPS practice)"),
+        "solver": Choice(default="bicgstab", choices=("bicgstab", "gmres", "cg"),
+                         doc="Krylov method (scipy); cg needs a symmetric system: no particle walls"),
+        "preconditioner": Choice(default="jacobi", choices=("none", "jacobi", "amg"),
+                                 doc="amg: pyamg Ruge-Stuben multigrid, set up each step"),
+        "tolerance": Float(default=1e-8, positive=True, max=0.1,
+                           doc="relative residual ||b - A p|| / ||b|| the solve must reach"),
+        "max_iterations": Int(default=2000, min=1, doc="a solve that needs more ends the run"),
+    }
+    fields = {"fluid": {"position": "dim", "velocity": "dim", "acceleration": "dim", "pressure": 1,
+                        "density": 1, "free_surface": 1, "kernel_sum": 1}}
+
+    def setup(self, state):
+        fl = context(state).fl
+        self.full = wt.lattice_sum(fl.kernel.name, fl.dim, round(fl.h / fl.dp, 12))
+        # the void behind a free surface on the fluid's lattice (void particles at (j + 1/2) dp past the
+        # surface): a lattice row's distance comes out exact (the continuous tables gave +8 %, and the
+        # surface particles' force 3.5 % short of gravity)
+        self.moment_full = lattice_moment(fl)
+        self.tables = wt.lattice_wall_tables(fl.kernel.name, fl.dim, round(fl.h / fl.dp, 12))
+        self.amax = float(np.linalg.norm(fl.gravity))
+        self.vmax = 0.0
+        state.pressure_solve = PressureSolve(tolerance=self.params["tolerance"])
+
+    def run(self, state, t, dt):
+        ctx = context(state)
+        fl, f, rec = ctx.fl, state.fluid, state.pressure_solve
+        clock = time.perf_counter()
+        v = f["velocity"]
+        v_star = np.empty_like(v)
+        a2, _ = predict(v, f["acceleration"], dt, v_star)
+        self.amax = float(np.sqrt(a2))
+        b = ctx.boundary.ensure(state) if ctx.boundary is not None else None
+        rec.seconds["predictor"] += time.perf_counter() - clock
+        dry = np.zeros(0, dtype=np.bool_) if b is None else self.dry_walls(b)
+        for _ in range(MAX_WALL_PASSES):
+            system = self.solve_pressure(state, ctx, b, v_star, dt, dry)
+            if b is None:
+                break
+            would_be = extrapolate_walls(*system.kernel, f["position"], b["position"], ctx.period, ctx.bf.start,
+                                         ctx.bf.pairs, f["pressure"], fl.rho0, v_star, b["velocity"], dt)
+            b["solved_pressure"][:] = would_be
+            # the walls that would pull on the liquid are dry, the others wet: solve again until the set holds
+            now_dry = would_be < 0.0
+            if np.array_equal(now_dry, dry):
+                break
+            dry = now_dry
+        clock = time.perf_counter()
+        ap = self.pressure_acceleration(ctx, f, b, system.wall_mass, system.void_distance)
+        v2 = correct_and_drift(f["position"], v, v_star, ap, dt, fl.periodic_origin, fl.period)
+        self.vmax = float(np.sqrt(v2))
+        rec.seconds["corrector"] += time.perf_counter() - clock
+
+    def solve_pressure(self, state, ctx, b, v_star, dt, dry) -> "PressureSystem":
+        """Assemble and solve the pressure system with the wall particles ``dry`` held at p = 0 and left out of
+        the fluid's sums; the pressures go into the fluid's (and walls') ``pressure``."""
+        fl, f, rec, P = ctx.fl, state.fluid, state.pressure_solve, self.params
+        clock = time.perf_counter()
+        x = f["position"]
+        n = x.shape[0]
+        wall_mass = np.where(dry, 0.0, b["mass"]) if b is not None else None
+        conc, _ = surface_sums(state, wall_mass)
+        surface = conc < P["free_surface_threshold"]
+        if P["free_surface"] == "mirror":
+            void_distance = surface_distance(self.full * (1.0 - conc), self.tables.q0, self.tables.dq,
+                                             self.tables.z, fl.h, MIRROR_MIN_VOID * self.full,
+                                             MIN_SURFACE_DISTANCE * fl.dp)
+            dirichlet = np.zeros(n, dtype=np.bool_)
+        else:
+            void_distance = np.zeros(n)
+            dirichlet = surface
+        f["free_surface"][:] = surface
+        f["kernel_sum"][:] = conc   # the density stays rho0: surface_sums reads the volumes m / rho
+        source = self.source(state, ctx, b, wall_mass, v_star, conc, void_distance, dt)
+        now = time.perf_counter()
+        rec.seconds["predictor"] += now - clock
+        clock = now
+
+        kernel = kernel_args(fl)
+        if b is None:
+            xb, wall_volume, v_wall = np.zeros((0, fl.dim)), np.zeros(0), v_star
+            fb = (np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64))
+            bf = (np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        else:
+            xb, wall_volume, v_wall = b["position"], wall_mass / fl.rho0, b["velocity"]
+            fb, bf = (ctx.fb.start, ctx.fb.pairs), (ctx.bf.start, ctx.bf.pairs)
+        indptr, indices, data, rhs = assemble_poisson(
+            *kernel, 0.01 * fl.h * fl.h, x, xb, ctx.period, ctx.ff.start, ctx.ff.pairs, *fb, *bf,
+            f["mass"] / fl.rho0, wall_volume, dirichlet, void_distance, dry, source, fl.rho0, v_star, v_wall, dt)
+        size = n + xb.shape[0]
+        A = scipy.sparse.csr_matrix((data, indices, indptr), shape=(size, size))
+        now = time.perf_counter()
+        rec.seconds["assembly"] += now - clock
+        clock = now
+
+        x0 = np.concatenate([f["pressure"], b["pressure"] if b is not None else np.zeros(0)])
+        x0[:n][dirichlet] = 0.0
+        p, its, res = solve_system(A, rhs, x0, P["solver"], P["preconditioner"], P["tolerance"],
+                                   P["max_iterations"])
+        rec.iterations, rec.residual, rec.unknowns, rec.surface = its, res, size, int(surface.sum())
+        rec.total_iterations += its
+        rec.solves += 1
+        rec.max_residual = max(rec.max_residual, res)
+        rec.seconds["solve"] += time.perf_counter() - clock
+        if not np.isfinite(res) or res > P["tolerance"] * 1.0001:
+            from ..program import SimulationFailed
+
+            raise SimulationFailed(
+                f"projection: the pressure Poisson solve did not converge at step {state.steps}, t = {state.t:.6g} "
+                f"s: relative residual {res:.3g} > tolerance {P['tolerance']:g} after {its} iterations "
+                f"({P['solver']}, preconditioner {P['preconditioner']}); raise effects.projection.max_iterations, "
+                "use preconditioner = \"amg\" or reduce time.cfl")
+        if P["negative_pressure"] == "zero":
+            p = np.maximum(p, 0.0)
+        f["pressure"][:] = p[:n]
+        if b is not None:
+            b["pressure"][:] = p[n:]
+            b["density"][:] = fl.rho0
+        return PressureSystem(kernel, wall_mass, void_distance)
+
+    def dry_walls(self, b) -> np.ndarray:
+        """The wall particles whose pressure came out negative at the end of the last step (the first guess
+        of this step's dry set)."""
+        if "solved_pressure" not in b:   # the wall set's own field: it follows the set's permutations
+            b.add("solved_pressure", unit="Pa")
+        return b["solved_pressure"] < 0.0
+
+    def pressure_acceleration(self, ctx, f, b, wall_mass, void_distance) -> np.ndarray:
+        """-grad p / rho0 (m/s^2) of the solved pressure: the symmetric form over m_full, with the surface
+        particles' mirror (``add_surface_mirror``)."""
+        fl = ctx.fl
+        x, p = f["position"], f["pressure"]
+        n, dim = x.shape
+        pr = p / fl.rho0 ** 2
+        mirror = self.params["free_surface"] == "mirror"
+        sums = {"a": np.zeros((n, dim)), "g": np.zeros((n, dim)), "m": np.zeros((n, dim, dim))}
+        sources = [(x, ctx.ff, pr, f["mass"])]
+        if b is not None:
+            sources.append((b["position"], ctx.fb, b["pressure"] / fl.rho0 ** 2, wall_mass))
+        for xs, pairs, prs, ms in sources:
+            terms = [PairTerm(pressure_pair, "a", (pr, prs, ms))]
+            if mirror:
+                terms += [PairTerm(volume_gradient, "g", (ms / fl.rho0,)), PairTerm(volume_moment, "m", (ms / fl.rho0,))]
+            sum_pairs(ctx, x, xs, pairs, terms, sums)
+        if mirror:
+            add_surface_mirror(p, void_distance, sums["g"], sums["m"], 1.0 / fl.rho0, self.moment_full, sums["a"])
+        return sums["a"] / self.moment_full
+
+    def source(self, state, ctx, b, wall_mass, v_star, conc, void_distance, dt) -> np.ndarray:
+        """S_i of the chosen source term (1/s^2); rho0 S is the Laplacian's right-hand side (Pa/m^2).
+
+        The density terms aim at C = 1 where the support is full and, where a free surface cuts it, at no
+        change in the step (a surface particle's C < 1 is where it is, not a compression).  Wet wall particles
+        enter with v* extrapolated to them (their flux is in the wall rows), dry ones with their own velocity
+        and only while the liquid closes in on them: a dry wall takes no pressure but is no less solid, and
+        liquid moving onto it is a compression (left out, liquid in tension next to a dry wall went through
+        it: 18 particles by 2 s in the dam break), liquid moving off it no expansion (the column at rest's
+        surface next to the dry wall above it then fell away under the gravity step)."""
+        fl, f = ctx.fl, state.fluid
+        kind, gamma = self.params["source_term"], self.params["relaxation"]
+        x, m = f["position"], f["mass"]
+        interior = (void_distance == 0.0) & (conc >= self.params["free_surface_threshold"])
+        target = np.where(interior, 1.0, conc)
+        if b is not None:
+            dry = wall_mass == 0.0
+            vb = np.where(dry[:, None], b["velocity"], wall_velocity(ctx, b, v_star, x))
+            dry_mass = np.where(dry, b["mass"], 0.0)
+        if kind == "density_invariance":
+            x_star = x + dt * v_star
+            vol = m / fl.rho0
+            sums = {"c": vol * (kernel_args(fl)[1] * shape_w(fl.kernel.code, 0.0)), "dry": np.zeros(f.count),
+                    "dry_star": np.zeros(f.count)}
+            sum_pairs(ctx, x_star, x_star, ctx.ff, [PairTerm(volume_weight, "c", (vol,))], sums)
+            closing = 0.0
+            if b is not None:
+                xb_star = b["position"] + dt * vb
+                sum_pairs(ctx, x_star, xb_star, ctx.fb, [PairTerm(volume_weight, "c", (wall_mass / fl.rho0,)),
+                                                         PairTerm(volume_weight, "dry_star", (dry_mass / fl.rho0,))],
+                          sums)
+                sum_pairs(ctx, x, b["position"], ctx.fb, [PairTerm(volume_weight, "dry", (dry_mass / fl.rho0,))],
+                          sums)
+                closing = np.maximum(sums["dry_star"] - sums["dry"], 0.0)   # moving off a dry wall: no expansion
+            return (target - (sums["c"] + closing) / self.full) / (dt * dt)
+        rate = {"d": np.zeros(f.count)}
+        sum_pairs(ctx, x, x, ctx.ff, [PairTerm(continuity_pair, "d", (v_star, v_star, m))], rate)
+        if b is not None:
+            sum_pairs(ctx, x, b["position"], ctx.fb, [PairTerm(continuity_pair, "d", (v_star, vb, wall_mass)),
+                                                      PairTerm(approach_pair, "d", (v_star, vb, dry_mass))], rate)
+        s = -rate["d"] / (fl.rho0 * dt)
+        if kind == "mixed":
+            s += gamma * (target - conc) / (dt * dt)
+        return s
+
+    def max_time_step(self, state):
+        fl = context(state).fl
+        limits = [fl.h / self.vmax if self.vmax > 0 else np.inf,
+                  np.sqrt(fl.h / self.amax) if self.amax > 0 else np.inf]
+        return float(min(limits))
