@@ -1,6 +1,7 @@
 """Benchmark of projection ISPH against WCSPH: the 2D dam break of ``cases/dam_break_2d.toml``, three sizes.
 
     NUMBA_NUM_THREADS=1 python scripts/bench_isph.py [--sizes 1e4 3e4 1e5] [--steps 20] [--start 0.3]
+                                                     [--schemes wcsph isph/jacobi isph/amg]
 
 Each run is a fresh process on the dam break with ``fluid.spacing`` set for the size,
 advanced to ``--start`` seconds (the collapsing column, past the first 0.1 s of the
@@ -63,6 +64,8 @@ def main() -> None:
     ap.add_argument("--sizes", type=float, nargs="+", default=[1e4, 3e4, 1e5])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--start", type=float, default=0.3, help="s of flow before the timed steps")
+    ap.add_argument("--schemes", nargs="+", default=["wcsph", "isph/jacobi", "isph/amg"],
+                    help="wcsph, isph/jacobi, isph/amg")
     ap.add_argument("--one", nargs=3, help=argparse.SUPPRESS)   # scheme size preconditioner: one run, JSON out
     args = ap.parse_args()
     if args.one:
@@ -70,7 +73,7 @@ def main() -> None:
         print(json.dumps(run(scheme, float(size), args.steps, args.start, pre)))
         return
     rows = []
-    configs = [("wcsph", "jacobi"), ("isph", "jacobi"), ("isph", "amg")]
+    configs = [(name.split("/")[0], (name.split("/") + ["jacobi"])[1]) for name in args.schemes]
     for size in args.sizes:
         for scheme, pre in configs:
             cmd = [sys.executable, __file__, "--one", scheme, str(size), pre, "--steps", str(args.steps),

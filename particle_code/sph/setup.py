@@ -76,7 +76,8 @@ def create_fluid(case: dict, fl) -> ParticleSet:
 
     Mass m = rho0 dp^dim (exact mass conservation: masses never change).  With
     ``initial_pressure = "hydrostatic"`` the density follows p = rho0 |g| (z_s - z)
-    through the inverse Tait law, z_s the top of each region (rho0 without a sound speed: projection).  ``fl``: the run's ``constants.Fluid``.
+    through the inverse Tait law, z_s the top of each region; with ``projection`` (incompressible)
+    it is rho0.  ``fl``: the run's ``constants.Fluid``.
     """
     f = case["fluid"]
     dim = fl.dim
@@ -87,7 +88,7 @@ def create_fluid(case: dict, fl) -> ParticleSet:
         pos.append(pts)
         v = np.zeros(dim) if reg["velocity"] is None else np.asarray(reg["velocity"], float)
         vel.append(np.tile(v, (len(pts), 1)))
-        if f["initial_pressure"] == "hydrostatic" and g > 0 and fl.B > 0:   # B is NaN when incompressible
+        if f["initial_pressure"] == "hydrostatic" and g > 0 and "projection" not in case["effects"]:
             p = fl.rho0 * g * (region_top(reg) - pts[:, -1])
             rho.append(tait_density(p, fl.rho0, fl.B))
         else:
