@@ -164,7 +164,7 @@ def linear_response_errors(folder, case) -> dict:
     "the undamped modal solution, 0.82 / 0.71 / 0.67 of it in periods 2 / 3 / 4: the first mode is "
     "numerically damped (zeta ~ 0.036 at R/dp = 10: artificial and wall viscosity alpha = 0.02, "
     "delta-SPH), and a damped resonance grows as (1 - exp(-zeta w t)) / (zeta w t) of the undamped "
-    "one, 0.72 at 3 periods; the elastic tank was not run this stop"))
+    "one, 0.72 at 3 periods; the elastic tank the same: 0.82 / 0.70 / 0.67, lag +0.005 T"))
 @pytest.mark.parametrize("tank", ["elastic", "rigid"])
 def test_linear_response_follows_the_modal_solution(linear_runs, tank):
     from scene.case import load_case
