@@ -233,7 +233,7 @@ class Projection(Effect):
     needs = ("fluid",)
     requires = ("fluid_neighbours",)
     excludes = ("leapfrog", "tait_eos", "pressure_gradient", "continuity_density", "delta_sph",
-                "consistent_pressure", "wall_weight", "artificial_viscosity")
+                "consistent_pressure_gradient", "wall_weight", "artificial_viscosity")
     parameters = {
         "source_term": Choice(default="mixed", choices=SOURCE_TERMS,
                               doc="right-hand side of the pressure Poisson equation (module docstring)"),
