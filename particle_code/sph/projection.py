@@ -157,19 +157,15 @@ def surface_distance(void, q0, dq, ztab, h, min_void, min_distance):
 
 @njit(cache=True, fastmath=True)
 def predict(v, a, dt, out):
-    """out = v + dt a (m/s); returns max |a|^2 and max |out|^2."""
+    """out = v + dt a (m/s); returns max |a|^2."""
     amax = 0.0
-    vmax = 0.0
     for i in range(v.shape[0]):
         sa = 0.0
-        sv = 0.0
         for k in range(v.shape[1]):
             out[i, k] = v[i, k] + dt * a[i, k]
             sa += a[i, k] * a[i, k]
-            sv += out[i, k] * out[i, k]
         amax = max(amax, sa)
-        vmax = max(vmax, sv)
-    return amax, vmax
+    return amax
 
 
 @njit(cache=True, fastmath=True)
@@ -281,13 +277,15 @@ class Projection(Effect):
         clock = time.perf_counter()
         v = f["velocity"]
         v_star = np.empty_like(v)
-        a2, _ = predict(v, f["acceleration"], dt, v_star)
+        a2 = predict(v, f["acceleration"], dt, v_star)
         self.amax = float(np.sqrt(a2))
         b = ctx.boundary.ensure(state) if ctx.boundary is not None else None
+        # the same in every solve of the step (v* does not change between them)
+        v_extrapolated = None if b is None else wall_velocity(ctx, b, v_star, f["position"])
         rec.seconds["predictor"] += time.perf_counter() - clock
         dry = np.zeros(0, dtype=np.bool_) if b is None else self.dry_walls(b)
         for _ in range(MAX_WALL_PASSES):
-            system = self.solve_pressure(state, ctx, b, v_star, dt, dry)
+            system = self.solve_pressure(state, ctx, b, v_star, v_extrapolated, dt, dry)
             if b is None:
                 break
             would_be = extrapolate_walls(*system.kernel, f["position"], b["position"], ctx.period, ctx.bf.start,
@@ -304,9 +302,10 @@ class Projection(Effect):
         self.vmax = float(np.sqrt(v2))
         rec.seconds["corrector"] += time.perf_counter() - clock
 
-    def solve_pressure(self, state, ctx, b, v_star, dt, dry) -> "PressureSystem":
+    def solve_pressure(self, state, ctx, b, v_star, v_extrapolated, dt, dry) -> "PressureSystem":
         """Assemble and solve the pressure system with the wall particles ``dry`` held at p = 0 and left out of
-        the fluid's sums; the pressures go into the fluid's (and walls') ``pressure``."""
+        the fluid's sums; the pressures go into the fluid's (and walls') ``pressure``.  ``v_extrapolated``: v*
+        extrapolated to the wall particles (``wall_velocity``; None without walls)."""
         fl, f, rec, P = ctx.fl, state.fluid, state.pressure_solve, self.params
         clock = time.perf_counter()
         x = f["position"]
@@ -324,7 +323,7 @@ class Projection(Effect):
             dirichlet = surface
         f["free_surface"][:] = surface
         f["kernel_sum"][:] = conc   # the density stays rho0: surface_sums reads the volumes m / rho
-        source = self.source(state, ctx, b, wall_mass, v_star, conc, void_distance, dt)
+        source = self.source(state, ctx, b, wall_mass, v_star, v_extrapolated, conc, void_distance, dt)
         now = time.perf_counter()
         rec.seconds["predictor"] += now - clock
         clock = now
@@ -399,7 +398,7 @@ class Projection(Effect):
             add_surface_mirror(p, void_distance, sums["g"], sums["m"], 1.0 / fl.rho0, self.moment_full, sums["a"])
         return sums["a"] / self.moment_full
 
-    def source(self, state, ctx, b, wall_mass, v_star, conc, void_distance, dt) -> np.ndarray:
+    def source(self, state, ctx, b, wall_mass, v_star, v_extrapolated, conc, void_distance, dt) -> np.ndarray:
         """S_i of the chosen source term (1/s^2); rho0 S is the Laplacian's right-hand side (Pa/m^2).
 
         The density terms aim at C = 1 where the support is full and, where a free surface cuts it, at no
@@ -416,7 +415,7 @@ class Projection(Effect):
         target = np.where(interior, 1.0, conc)
         if b is not None:
             dry = wall_mass == 0.0
-            vb = np.where(dry[:, None], b["velocity"], wall_velocity(ctx, b, v_star, x))
+            vb = np.where(dry[:, None], b["velocity"], v_extrapolated)
             dry_mass = np.where(dry, b["mass"], 0.0)
         if kind == "density_invariance":
             x_star = x + dt * v_star
