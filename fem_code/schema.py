@@ -186,6 +186,13 @@ def check_case(case: dict, file: str | None) -> None:
             raise CaseError(file, "structure.damping.alpha", "give either alpha/beta or ratios/frequencies")
         if d["frequencies"][0] == d["frequencies"][1] or min(d["frequencies"]) <= 0:
             raise CaseError(file, "structure.damping.frequencies", "need two different positive frequencies")
+    nm = s["newmark"]
+    if 2 * nm["beta"] < nm["gamma"]:
+        # conditionally stable (omega_max dt <= 1 / sqrt(gamma/2 - beta)); the program does not
+        # estimate the mesh's highest frequency, so such a scheme would blow up without warning
+        raise CaseError(file, "structure.newmark.beta",
+                        f"{nm['beta']:g} with gamma = {nm['gamma']:g} is only conditionally stable "
+                        f"(2 beta < gamma); use beta >= gamma / 2 (0.25 with gamma = 0.5: average acceleration)")
     mon = [m["name"] for m in s["monitors"]]
     for i, n in enumerate(mon):
         if mon.index(n) != i:

@@ -159,11 +159,19 @@ class PairList:
         n = self.n
         if n == 0:
             return
-        # spheres more than twice the median radius are "big": tested directly, not through the cells
-        big = radius > 2.0 * np.median(radius)
+        # spheres more than twice the median radius are "big": tested directly, not through the cells.
+        # Block corners are never listed, so they size neither (their small radius would make cells
+        # too fine for the clumps and spheres, and too many for a scene of a few bodies apart)
+        listed = corner == 0
+        if not listed.any():  # only block corners: no pair to find, one cell holds them all
+            big = np.zeros(n, bool)
+            cell = float(np.ptp(pos, axis=0).max()) + 2.0 * float(radius.max()) + skin
+        else:
+            big = listed & (radius > 2.0 * np.median(radius[listed]))
+            small = listed & ~big
+            cell = 2.0 * float(radius[small].max() if small.any() else radius[listed].max()) + skin
         big_idx = np.nonzero(big)[0].astype(np.int64)
-        rmax = float(radius[~big].max()) if (~big).any() else float(radius.max())
-        order, cell_start, cell_of, grid = build_cell_list(pos, 2 * rmax + skin)
+        order, cell_start, cell_of, grid = build_cell_list(pos, cell)
         _, _, nx, ny, nz = grid
         row_start = np.zeros(n + 1, np.int64)
         col = np.empty(0, np.int64)
