@@ -9,6 +9,8 @@ the initial pressure field and the regions the liquid fills initially
 """
 from __future__ import annotations
 
+import math
+
 from scene.schema import CaseError, Choice, Float, Section, SectionList, Vector
 
 from .kernels import KERNELS
@@ -103,6 +105,7 @@ def check_case(case: dict, file: str | None) -> None:
             raise CaseError(file, f"fluid.regions[{i}].shape", "\"cylinder\" is 3D; use \"rectangle\" in 2D")
         if shape in ("box", "rectangle") and any(a >= b for a, b in zip(reg["min"], reg["max"])):
             raise CaseError(file, f"fluid.regions[{i}].max", "must exceed min on every axis")
+        _warn_partial_layers(reg, fluid["spacing"], f"fluid.regions[{i}]")
     per = fluid["periodic_length"]
     if per is not None:
         if any(p < 0 for p in per):
@@ -122,6 +125,26 @@ def check_case(case: dict, file: str | None) -> None:
     for viscous in ("laminar_viscosity", "implicit_viscosity"):
         if viscous in case.get("effects", {}) and fluid["viscosity"] <= 0:
             raise CaseError(file, "fluid.viscosity", f"{viscous} is on but the viscosity is 0; give nu > 0")
+
+
+def _warn_partial_layers(region: dict, dp: float, key: str) -> None:
+    """Warn when the lattice cannot fill a region's extent: it holds floor(extent / dp) layers, so
+    the fluid ends short of the declared size (a water depth 0.8 m at dp 0.0625 m fills 0.75 m)."""
+    import warnings
+
+    if region["shape"] in ("box", "rectangle"):
+        extents = {f"axis {k}": b - a for k, (a, b) in enumerate(zip(region["min"], region["max"]))}
+    elif region["shape"] == "cylinder":
+        extents = {"height": region["height"], "radius": region["radius"]}
+    else:
+        return
+    for name, size in extents.items():
+        layers = size / dp
+        if abs(layers - round(layers)) > 1e-6:
+            filled = math.floor(layers + 1e-9) * dp
+            warnings.warn(f"{key}: {name} {size:g} m is {layers:.4g} spacings of {dp:g} m; the lattice fills "
+                          f"{filled:g} m of it ({size - filled:.3g} m short): a spacing that divides {size:g} m "
+                          "fills the region as declared", UserWarning, stacklevel=3)
 
 
 def _check_surge_front(probe: dict, spacing: float, key: str, file: str | None) -> None:

@@ -12,7 +12,8 @@ coupled_tank   staggered, implicit; dt_c = 1e-3 s          the same for the tank
                (cases/fsi_hydrostatic_tank.toml)           point (5 %)
 =============  ==========================================  ============================================
 
-The wall time is the launcher's whole run (both programs, start-up included: numba's cached
+Every spacing divides the water's extent (a spacing that does not fills it short by up to one
+spacing, which the case check warns about). The wall time is the launcher's whole run (both programs, start-up included: numba's cached
 kernels load in a few seconds of it); the peak memory is the largest resident set of the
 run's processes (``os.wait4`` on the launcher, which waits for its ranks).
 """
@@ -99,10 +100,10 @@ def coupled(name: str):
 STUDIES = [
     Study("coupled_panel", "Water box on an elastic floor panel (coupled, at rest)",
           "|u_centre / u_FEM static - 1|, time mean over the last half", 0.05, list(METHODS),
-          [(f"dp={dp}", dp) for dp in (0.04, 0.0267, 0.02)], coupled("coupled_panel"),
+          [(f"dp={dp}", dp) for dp in (0.04, 0.02, 0.016)], coupled("coupled_panel"),
           quick=["dp=0.04"]),
     Study("coupled_tank", "Water at rest in an elastic tank (coupled vertical slice)",
           "|u_wall mid / u_FEM static - 1|, time mean over the last half", 0.05, list(METHODS),
-          [(f"dp={dp}", dp) for dp in (0.05, 0.0333, 0.025)], coupled("coupled_tank"),
+          [(f"dp={dp}", dp) for dp in (0.05, 0.03125, 0.025)], coupled("coupled_tank"),
           quick=["dp=0.05"]),
 ]

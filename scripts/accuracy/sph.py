@@ -11,7 +11,7 @@ hydrostatic     2D box (H = 0.2 m): WCSPH with particle     pressure L2 over par
                 ISPH with wall weights; dp = 0.04 .. 0.005  and max speed / sqrt(g H) (1e-3)
 hydrostatic_    3D cylinder R = H = 0.1 m: WCSPH symmetric or   the box's metric at 0.5 s (2 %)
 cylinder        consistent pressure gradient, projection;
-                dp = 0.02, 0.0143, 0.01 m
+                dp = 0.02, 0.0125, 0.01 m
 squeezed_       sphere R = 0.1 m squeezed and released at     largest |V_fluid / V_enclosed - 1|, most
 sphere          2 Hz, wall weights + curvature; R/dp 6-10    squeezed and at the end (1 %)
 sloshing        2D tank L = 0.2 m, the four kernels above;  |T1 / T1_linear - 1| of the free first
@@ -149,7 +149,7 @@ STUDIES = [
           quick=["dp=0.04", "dp=0.02", "dp=0.01"]),
     Study("hydrostatic_cylinder", "Hydrostatic upright cylinder of triangle patches (3D, R = H = 0.1 m, 0.5 s)",
           "L2 of p - rho0 g (H - z) over particles deeper than 3 dp / (rho0 g H)", 0.02, list(CYLINDER_CASES),
-          [(f"dp={dp}", dp) for dp in (0.02, 0.0143, 0.01)], hydrostatic_cylinder, quick=["dp=0.02"]),
+          [(f"dp={dp}", dp) for dp in (0.02, 0.0125, 0.01)], hydrostatic_cylinder, quick=["dp=0.02"]),
     Study("squeezed_sphere", "Water-filled sphere squeezed and released at 2 Hz (R = 0.1 m)",
           "largest |fluid volume / enclosed volume - 1| (most squeezed, end)", 0.01, ["wall weights + curvature"],
           [(f"R/{n}", SQUEEZE_R / n) for n in (6, 8, 10)], squeezed_sphere, quick=["R/6", "R/8"]),

@@ -96,7 +96,8 @@ def test_rerun_reads_every_result_from_the_cache(cheap):
 # change 1.0e-3, then 1e-7, then 1.0e-3 again: a discrete choice on the particle side follows the
 # wall's position by a fraction of a micrometre), so the displacement change stalls at 0.2 % against
 # the 0.1 % tolerance with IQN-ILS, Aitken and IQN-ILS without reuse alike (also at dp = 0.04 and
-# 0.0333 m; the case's own dp = 0.025 m converges every step).
+# 0.0333 m; the case's own dp = 0.025 m converges every step).  Most likely the nearest facet of a
+# particle near a seam of the faceted cylinder: its sheet's normal jumps by the facet angle there.
 KNOWN_FAILURES = {("coupled_tank", "implicit IQN-ILS", "dp=0.05")}
 
 

@@ -184,3 +184,19 @@ def test_grains_outside_the_walls_exit_2(tmp_path, capsys, case_id, edit, key):
     assert exit_info.value.code == 2
     assert key in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_spacing_that_does_not_divide_a_region_is_warned_about():
+    """A region's extent that is not a whole number of spacings is filled short by up to a spacing
+    (floor(extent / dp) layers): the warning names the region, the axis and the filled extent."""
+    import warnings
+
+    from scene.case import load_case
+    from tests.conftest import CASES as CASE_FILES
+
+    with pytest.warns(UserWarning, match=r"fluid.regions\[0\]: axis 2 0.16 m is 5.993 spacings of 0.0267 m; "
+                                         r"the lattice fills 0.1335 m"):
+        load_case(CASE_FILES / "fsi_water_box_panel.toml", ["fluid.spacing=0.0267"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_case(CASE_FILES / "fsi_water_box_panel.toml", ["fluid.spacing=0.016"])   # 25 x 25 x 10 layers
