@@ -1,0 +1,226 @@
+"""Hard SPH cases (issue 21): violent free-surface flows stay stable, read from the runs' own output.
+
+Every run goes through scripts/run's entry point (``stability.run``), with an ``energy_budget``
+probe (one particle rank) and a pressure probe on the wall the water hits.  Each test asserts: no
+NaN/Inf; no fluid particle outside the walls (the run's watch); rho/rho0 within the weakly
+compressible +-10 % (the upper end is the density of the water-hammer pressure below); the
+pressure probe below the water-hammer pressure rho0 c0 U of the front's largest speed U (the
+acoustic limit of an impact in a compressible liquid); the fluid's energy (kinetic + potential +
+internal) never above its start plus the work put in by more than 1e-3 of its scale; and, where
+the run is made twice, the same time series bit for bit.  Measured values (one core, December
+2026) next to each bound; the printed ``bounds`` line of each test has them all.
+
+``cases/dam_break_3d.toml`` (PySPH's dam break onto the box obstacle, particle walls), to 0.75 s:
+through the front's arrival at the obstacle and its first impact, pressure probe ``p_obstacle``
+on the obstacle's front face 0.03 m above the floor (as SPHERIC's P1), U = 2 sqrt(g H) (Ritter's
+dry-bed front, H = 0.55 m): rho0 c0 U = 153 kPa.
+- default, dp = 0.0614 m = 1.228 m / 20 (2 560 particles, 1 420 steps): the front (at most 2.27 m/s
+  at this resolution) reaches the obstacle's probe at 0.64 s, p_obstacle peak 4.9 kPa at 0.67 s, the
+  fluid's force on the obstacle 81 N; rho/rho0 [0.9960, 1.0067]; energy growth 3.3e-5 (the first
+  samples); 0 outside.  (At dp = 0.055 m, 3 960 particles: front at 0.59 s, p_obstacle 11.2 kPa,
+  rho/rho0 [0.9929, 1.0135], growth 1.7e-5, 1.6 x the cost.)
+- slow, the case's dp = 0.022 m (61 875 particles, 3 963 steps), twice (1 124 s for the two, on a
+  shared machine): front up to 4.23 m/s (U = 4.65 m/s), p_obstacle peak 44.8 kPa (the first impact
+  rings at the water-hammer scale, README's SPHERIC section), force on the obstacle 410 N,
+  rho/rho0 [0.9752, 1.0497], energy growth 6.5e-6, 0 outside, identical twice.
+
+``cases/dam_break_2d.toml`` (Martin & Moyce column, H = 0.6 m, particle walls) with its walls raised
+from 0.8 to 2.0 m (the run-up reaches 1.25 m at 1.0 s and would go over the case's 0.8 m wall:
+not a leak of the method), to 1.6 s: impact on the right wall at 0.48 s, run-up, the plunging jet
+falling back onto the water 1.2-1.5 s; pressure probe ``p_wall_foot`` at the right wall's foot,
+U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
+- default, the case's dp = 0.01 m (1 800 particles, 16 236 steps): p_wall_foot peak 42.7 kPa,
+  rho/rho0 [0.9712, 1.0854], largest speed 7.2 m/s, energy growth 4.6e-6: bounded (passes); slow:
+  the same run twice, identical;
+  EXPECTED FAILURE (xfail strict): 1 particle outside from 0.487 s to about 1 s.  Diagnosis: a
+  film of a few particles drains down the left wall after the column has left it; its pressure is
+  negative (tension, -10 to -800 Pa at the free surface), and the wall particles' pressure,
+  extrapolated from it (Adami et al. 2012, ``particle_walls.extrapolated_state``), is negative too,
+  so the wall pulls: one particle is drawn past the first row of wall particles (x = -0.0059 m,
+  the row at -0.005 m) and slides down between the first and second rows.  A wall cannot pull; a
+  fix (the wall pressure clamped at the background pressure, as the projection's walls do) changes
+  every particle-wall case and is left to its own issue.
+- at 2 x the resolution (dp = 0.005 m, 7 200 particles, 1.2 s, 137 s, outside the tests): the
+  same, from 0.167 s (2 particles, 0.1 dp past the first row); p_wall_foot 46.6 kPa, rho/rho0
+  [0.9568, 1.0560], energy growth 1.9e-4.
+- slow, 4 x the resolution (dp = 0.0025 m, 28 800 particles), twice: not run here.  Its first 0.03 s
+  took 1 137 steps at 14 ms a step (one core), so 1.6 s is ~60 000 steps, 15-20 min a run, over
+  30 min for the two; its inside test assumes the leak seen at 1 x and 2 x (strict: a 4 x run
+  that holds every particle fails it, and says so).
+
+``cases/sph_squeezed_sphere.toml`` at 5 x its squeeze rate (``effects.wall_motion.walls[0].frequency``
+2 -> 10 Hz; largest wall speed, at the poles, 2 R a pi f / 1.1^3 = 0.94 m/s = 0.094 c0), one squeeze and release (0.06 + 0.1 s), twice:
+pressure probe ``p_pole`` on the vessel at the pole (the wall moves inwards fastest there), bound
+p_b + 2 rho0 R a_pole = 17.8 kPa (a_pole = 2 R a (2 pi f)^2 / 2 = 79 m/s^2, the pole's largest
+acceleration; p_b = 2 kPa the background); rho/rho0 within [(1 - p_b/B)^(1/7), (1 + (17.8 kPa -
+p_b)/B)^(1/7)] = [0.978, 1.112] (no cavitation: p > 0); fluid volume sum m/rho within 1 % of its
+value at the start of the squeeze (the squeeze keeps the enclosed volume); energy against the
+work of the moving wall (the wall terms' work and the wall's density rate: ``inputs``).  Measured:
+366 steps, p_pole 9.8 kPa, rho/rho0 [0.9903, 1.0579], volume within 0.51 %, largest speed 1.05 m/s,
+energy growth 0 (the energy stays below its start plus the wall's work throughout), 0 outside,
+identical twice.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import CASES
+from tests.hard_cases import stability
+
+G = 9.81
+ENERGY_REL = 1e-3
+DENSITY = (0.9, 1.1)                     # rho/rho0: weakly compressible, +-10 %
+
+DAM_3D = CASES / "dam_break_3d.toml"
+DAM_2D = CASES / "dam_break_2d.toml"
+SPHERE = CASES / "sph_squeezed_sphere.toml"
+
+
+def water_hammer(rho0: float, c0: float, height: float) -> float:
+    """rho0 c0 U (Pa), U = 2 sqrt(g H): the acoustic pressure of a dry-bed front (Ritter) stopped by a wall."""
+    return rho0 * c0 * 2.0 * math.sqrt(G * height)
+
+
+# -- the 3D dam break onto the obstacle ------------------------------------------------------
+DAM_3D_SETS = (
+    "time.end=0.75", "output.probe_interval=1e-3",
+    'probes=[{name="energy", kind="energy_budget"}, {name="p_obstacle", kind="pressure", point=[2.415, 0.0, 0.03]},'
+    ' {name="obstacle_force", kind="wall_force", box_min=[2.40, -0.21, -0.1], box_max=[2.6, 0.21, 0.17]},'
+    ' {name="max_speed", kind="max_speed"}]')
+P_3D = water_hammer(1000.0, 32.85, 0.55)   # 153 kPa
+
+
+def check_dam_3d(run: stability.HardRun) -> None:
+    growth = stability.energy_growth(run)
+    print(stability.bounds(run, p_obstacle_peak_Pa=stability.peak(run, "p_obstacle"),
+                           obstacle_force_peak_N=stability.peak(run, "obstacle_force"),
+                           max_speed_m_s=stability.peak(run, "max_speed"), energy_growth=growth,
+                           water_hammer_Pa=P_3D))
+    stability.finite(run)
+    stability.inside(run)
+    stability.density_bounded(run, *DENSITY)
+    stability.bounded(run, "p_obstacle", P_3D)
+    stability.energy_not_growing(run, ENERGY_REL)
+    assert stability.peak(run, "p_obstacle") > 1e3, "the front never reached the obstacle's probe"
+
+
+def test_dam_break_3d_obstacle_coarse(tmp_path):
+    check_dam_3d(stability.run(DAM_3D, tmp_path / "a", "fluid.spacing=0.0614", *DAM_3D_SETS))   # 1.228 m / 20
+
+
+@pytest.mark.slow
+def test_dam_break_3d_obstacle_full(tmp_path):
+    one, two = (stability.run(DAM_3D, tmp_path / k, *DAM_3D_SETS, timeout=3600) for k in ("a", "b"))
+    check_dam_3d(one)
+    stability.repeatable(one, two)
+
+
+# -- the 2D dam break against the wall -------------------------------------------------------
+DAM_2D_SETS = (
+    "time.end=1.6", "effects.particle_walls.regions[0].max=[1.61, 2.0]", "output.snapshot_interval=0.2",
+    # the run goes on past particles outside so that every bound is measured; ``inside`` counts them
+    "watch.leak_allowed=1000",
+    'probes=[{name="energy", kind="energy_budget"}, {name="p_wall_foot", kind="pressure", point=[1.605, 0.03]},'
+    ' {name="right_wall_force", kind="wall_force", box_min=[1.61, 0.0], box_max=[1.8, 2.5]},'
+    ' {name="max_speed", kind="max_speed"}]')
+P_2D = water_hammer(1000.0, 35.0, 0.6)     # 170 kPa
+LEFT_WALL_FILM = (
+    "measured: 1 fluid particle outside from 0.487 s to ~1 s at dp = 0.01 m (2 from 0.167 s at 0.005 m): "
+    "a film draining down the left wall is in tension (p -10 to -800 Pa), the wall particles' pressure "
+    "extrapolated from it (Adami 2012) is negative too, and the wall pulls one particle past its first "
+    "row of wall particles; a wall cannot pull (clamping the wall pressure at the background changes "
+    "every particle-wall case: its own issue)")
+
+
+def check_dam_2d_bounded(run: stability.HardRun) -> None:
+    growth = stability.energy_growth(run)
+    print(stability.bounds(run, p_wall_foot_peak_Pa=stability.peak(run, "p_wall_foot"),
+                           wall_force_peak_N_per_m=stability.peak(run, "right_wall_force"),
+                           max_speed_m_s=stability.peak(run, "max_speed"), energy_growth=growth,
+                           water_hammer_Pa=P_2D))
+    stability.finite(run)
+    stability.density_bounded(run, *DENSITY)
+    stability.bounded(run, "p_wall_foot", P_2D)
+    stability.energy_not_growing(run, ENERGY_REL)
+    assert stability.peak(run, "p_wall_foot") > 1e4, "no impact on the right wall"
+
+
+@pytest.fixture(scope="module")
+def dam_2d(tmp_path_factory):
+    return stability.run(DAM_2D, tmp_path_factory.mktemp("dam_2d") / "a", *DAM_2D_SETS)
+
+
+def test_dam_break_2d_bounded(dam_2d):
+    check_dam_2d_bounded(dam_2d)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LEFT_WALL_FILM)
+def test_dam_break_2d_inside(dam_2d):
+    stability.inside(dam_2d)
+
+
+@pytest.mark.slow
+def test_dam_break_2d_repeatable(dam_2d, tmp_path):
+    stability.repeatable(dam_2d, stability.run(DAM_2D, tmp_path / "b", *DAM_2D_SETS))
+
+
+DAM_2D_FINE = ("fluid.spacing=0.0025",)   # 4 x the case's resolution
+
+
+@pytest.fixture(scope="module")
+def dam_2d_fine(tmp_path_factory):
+    base = tmp_path_factory.mktemp("dam_2d_fine")
+    return [stability.run(DAM_2D, base / k, *DAM_2D_SETS, *DAM_2D_FINE, timeout=7200) for k in ("a", "b")]
+
+
+@pytest.mark.slow
+def test_dam_break_2d_fine_bounded(dam_2d_fine):
+    check_dam_2d_bounded(dam_2d_fine[0])
+    stability.repeatable(*dam_2d_fine)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LEFT_WALL_FILM)
+def test_dam_break_2d_fine_inside(dam_2d_fine):
+    stability.inside(dam_2d_fine[0])
+
+
+# -- the squeezed sphere at 5 x its squeeze rate ---------------------------------------------
+SQUEEZE_RATE = 10.0                        # Hz: 5 x the case's 2 Hz
+SPHERE_SETS = (
+    f"effects.wall_motion.walls[0].frequency={SQUEEZE_RATE}", f"time.end={0.06 + 1.0 / SQUEEZE_RATE}",
+    "output.probe_interval=1e-3",
+    'probes=[{name="energy", kind="energy_budget"}, {name="volume", kind="volume"},'
+    ' {name="p_pole", kind="wall_pressure", wall="vessel", point=[0.0, 0.0, 0.1], radius=0.04},'
+    ' {name="max_speed", kind="max_speed"}]')
+# the moving wall's work on the fluid: its pressure, repulsion and viscous terms, its density rate
+WALL_WORK = ("work_wall_pressure", "work_wall_repulsion", "work_wall_viscosity", "internal_wall_weight")
+
+
+def test_squeezed_sphere_5x_rate(tmp_path):
+    one, two = (stability.run(SPHERE, tmp_path / k, *SPHERE_SETS) for k in ("a", "b"))
+    R, a, f, t0 = 0.1, 0.2, SQUEEZE_RATE, 0.06
+    rho0, c0, p_b = 1000.0, 10.0, 2000.0
+    B = rho0 * c0 ** 2 / 7.0
+    a_pole = 2.0 * R * a * (2.0 * math.pi * f) ** 2 / 2.0
+    p_max = p_b + 2.0 * rho0 * R * a_pole
+    lo, hi = (1.0 - p_b / B) ** (1 / 7), (1.0 + (p_max - p_b) / B) ** (1 / 7)
+    t, volume = one.series["time"], one.series["volume"]
+    v0 = volume[np.searchsorted(t, t0)]
+    squeeze = t >= t0
+    volume_error = float(np.abs(volume[squeeze] / v0 - 1.0).max())
+    growth = stability.energy_growth(one, inputs=WALL_WORK)
+    print(stability.bounds(one, p_pole_peak_Pa=stability.peak(one, "p_pole"), p_bound_Pa=p_max,
+                           density_bound=f"[{lo:.4f}, {hi:.4f}]", volume_error=volume_error,
+                           max_speed_m_s=stability.peak(one, "max_speed"), energy_growth=growth))
+    stability.finite(one)
+    stability.inside(one)
+    stability.density_bounded(one, lo, hi)
+    stability.bounded(one, "p_pole", p_max)
+    stability.energy_not_growing(one, ENERGY_REL, inputs=WALL_WORK)
+    assert volume_error < 0.01, f"fluid volume off its value at the start of the squeeze by {volume_error:.3%}"
+    assert stability.peak(one, "p_pole") > p_b, "the squeeze put no pressure on the pole"
+    stability.repeatable(one, two)
