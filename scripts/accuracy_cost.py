@@ -47,9 +47,10 @@ ROUND_OFF = 1e-6      # errors all below this are the discretisation's exact ans
 
 
 def code_version() -> str:
-    """Hash of the tracked files that can change a result (their working-tree contents)."""
-    files = subprocess.run(["git", "ls-files", *SOURCES], cwd=ROOT, capture_output=True, text=True,
-                           check=True).stdout.split()
+    """Hash of the tracked files that can change a result (their working-tree contents; the hard
+    cases' files are no study's)."""
+    files = subprocess.run(["git", "ls-files", *SOURCES, ":(exclude)cases/hard"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout.split()
     h = hashlib.sha256()
     for name in sorted(files):
         h.update(name.encode())
@@ -109,6 +110,11 @@ def convergence_order(rows: list[dict]) -> tuple[float, float, float] | None:
     return float(np.polyfit(np.log(h), np.log(e), 1)[0]), float(h.min()), float(h.max())
 
 
+def above_round_off(rows: list[dict]) -> bool:
+    """Whether any finished run's error is above round-off (else there is no order to fit)."""
+    return any(r["status"] == "ok" and r["error"] > ROUND_OFF for r in rows)
+
+
 def cheapest(rows: list[dict], level: float) -> dict | None:
     met = [r for r in rows if r["status"] == "ok" and r["error"] <= level]
     return min(met, key=lambda r: r["wall_s"]) if met else None
@@ -134,7 +140,7 @@ def markdown(rows: list[dict], cases: dict[str, Study]) -> str:
             fit = convergence_order(sel)
             if fit is not None:
                 errors = ", ".join(f"{r['error']:.2g}" for r in sorted(sel, key=lambda r: -r["h"]))
-                order = f"{fit[0]:.2f}" if max(r["error"] for r in sel) > ROUND_OFF else "exact (round-off)"
+                order = f"{fit[0]:.2f}" if above_round_off(sel) else "exact (round-off)"
                 out.append(f"| {name} | {method} | {order} | {fit[1]:.3g} to {fit[2]:.3g} "
                            f"{study.resolution_unit} | {errors} |")
     out += ["", "How to choose a resolution: the cheapest run (wall time) reaching each error level:", "",
@@ -161,7 +167,7 @@ def plot(rows: list[dict], study: Study, path: Path) -> None:
         if not sel:
             continue
         fit = convergence_order(sel)
-        label = method + (f" (order {fit[0]:.2f})" if fit and max(r["error"] for r in sel) > ROUND_OFF else "")
+        label = method + (f" (order {fit[0]:.2f})" if fit and above_round_off(sel) else "")
         err = [max(r["error"], 1e-8) for r in sel]
         ax.loglog([r["wall_s"] for r in sel], err, "o-", label=label)
         for r, e in zip(sel, err):

@@ -29,9 +29,9 @@ from 0.8 to 2.0 m (the run-up reaches 1.25 m at 1.0 s and would go over the case
 not a leak of the method), to 1.6 s: impact on the right wall at 0.48 s, run-up, the plunging jet
 falling back onto the water 1.2-1.5 s; pressure probe ``p_wall_foot`` at the right wall's foot,
 U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
-- default, the case's dp = 0.01 m (1 800 particles, 16 236 steps): p_wall_foot peak 42.7 kPa,
-  rho/rho0 [0.9712, 1.0854], largest speed 7.2 m/s, energy growth 4.6e-6: bounded (passes); slow:
-  the same run twice, identical;
+- slow (62 s), the case's dp = 0.01 m (1 800 particles, 16 236 steps): p_wall_foot peak 42.7 kPa,
+  rho/rho0 [0.9712, 1.0854], largest speed 7.2 m/s, energy growth 4.6e-6: bounded (passes); the
+  same run twice, identical;
   EXPECTED FAILURE (xfail strict): 1 particle outside from 0.487 s to about 1 s.  Diagnosis: a
   film of a few particles drains down the left wall after the column has left it; its pressure is
   negative (tension, -10 to -800 Pa at the free surface), and the wall particles' pressure,
@@ -153,10 +153,12 @@ def dam_2d(tmp_path_factory):
     return stability.run(DAM_2D, tmp_path_factory.mktemp("dam_2d") / "a", *DAM_2D_SETS)
 
 
+@pytest.mark.slow   # 62 s; the default run keeps the coarse 3D dam break
 def test_dam_break_2d_bounded(dam_2d):
     check_dam_2d_bounded(dam_2d)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=LEFT_WALL_FILM)
 def test_dam_break_2d_inside(dam_2d):
     stability.inside(dam_2d)

@@ -69,7 +69,9 @@ def test_element_order_shows_in_the_frequency_errors(cheap):
     p1 = {r["resolution"]: float(r["error"]) for r in rows if r["method"] == "P1 tetrahedra"}
     assert p2["n=6"] < 0.02 and p1["n=24"] > 0.02
     md = (cheap[0] / "accuracy_cost.md").read_text()
-    assert "| fem_frequency | P1 tetrahedra |" in md and "P2 tetrahedra, n=6" in md   # cheapest at 1 % and 5 %
+    assert "| fem_frequency | P1 tetrahedra |" in md
+    one_percent = next(ln for ln in md.splitlines() if ln.startswith("| Cantilever, first natural frequency |"))
+    assert one_percent.split(" | ")[2].startswith("P2 tetrahedra")   # only P2 reaches 1 % (which rung: timing)
 
 
 def test_tables_and_plots_are_written(cheap):
