@@ -155,12 +155,17 @@ def test_panel_just_inside_the_limit_is_stable(tmp_path):
     stability.repeatable(one, two)
 
 
-def test_panel_just_outside_the_limit_stops_with_a_clear_error(tmp_path):
-    out = tmp_path / "outside"
-    args = [a for s in panel_sets(OUTSIDE, 0.3) + ("output.plots=false",) for a in ("--set", s)]
-    proc = run_case(PANEL, out, *args, timeout=600)
+def staggered_run(out, dt_c: float, timeout: float):
+    """(process, summary, the energy guard's report) of the panel run to 0.3 s at ``dt_c`` (s),
+    which may end failed (the summary is read, not asserted ok)."""
+    args = [a for s in panel_sets(dt_c, 0.3) + ("output.plots=false",) for a in ("--set", s)]
+    proc = run_case(PANEL, out, *args, timeout=timeout)
     summary = json.loads((out / "summary.json").read_text())
-    guard = summary["fem"]["stability"]
+    return proc, summary, summary["fem"]["stability"]
+
+
+def test_panel_just_outside_the_limit_stops_with_a_clear_error(tmp_path):
+    proc, summary, guard = staggered_run(tmp_path / "outside", OUTSIDE, 600)
     print(f"lam = {lam(OUTSIDE):.4f}: exit {proc.returncode}, stopped at {guard['unstable_at_s']} s, max |u| "
           f"{guard['max_interface_displacement_m']:.3g} m, energy / supply {guard['max_energy_over_supply']:.3g}: "
           f"{summary.get('error', '')[:160]}")
@@ -179,11 +184,7 @@ def test_panel_just_outside_the_limit_stops_with_a_clear_error(tmp_path):
     "the ceiling 5), by only x1.15 per 20-step window, below the energy guard's growth factor 1.5: the "
     "guard misses a slow divergence"))
 def test_panel_twice_the_limit_stops_with_a_clear_error(tmp_path):
-    out = tmp_path / "growing"
-    args = [a for s in panel_sets(GROWING, 0.3) + ("output.plots=false",) for a in ("--set", s)]
-    proc = run_case(PANEL, out, *args, timeout=900)
-    summary = json.loads((out / "summary.json").read_text())
-    guard = summary["fem"]["stability"]
+    proc, summary, guard = staggered_run(tmp_path / "growing", GROWING, 900)
     print(f"lam = {lam(GROWING):.4f}: exit {proc.returncode}, status {summary['status']}, max |u| "
           f"{guard['max_interface_displacement_m']:.3g} m, energy / supply {guard['max_energy_over_supply']:.3g}")
     assert proc.returncode == 1 and "interface energy grows" in summary.get("error", "")

@@ -93,18 +93,26 @@ DAM_3D_SETS = (
 P_3D = water_hammer(1000.0, 32.85, 0.55)   # 153 kPa
 
 
-def check_dam_3d(run: stability.HardRun) -> None:
+def check_dam_break(run: stability.HardRun, probe: str, force: str, bound: float, hit: float,
+                    inside: bool = True) -> None:
+    """The dam break's bounds: the pressure ``probe`` below the water-hammer ``bound`` and above
+    ``hit`` (the front got there); ``inside`` off where the walls' leak is a test of its own."""
     growth = stability.energy_growth(run)
-    print(stability.bounds(run, p_obstacle_peak_Pa=stability.peak(run, "p_obstacle"),
-                           obstacle_force_peak_N=stability.peak(run, "obstacle_force"),
+    print(stability.bounds(run, **{f"{probe}_peak_Pa": stability.peak(run, probe),
+                                   f"{force}_peak": stability.peak(run, force)},
                            max_speed_m_s=stability.peak(run, "max_speed"), energy_growth=growth,
-                           water_hammer_Pa=P_3D))
+                           water_hammer_Pa=bound))
     stability.finite(run)
-    stability.inside(run)
+    if inside:
+        stability.inside(run)
     stability.density_bounded(run, *DENSITY)
-    stability.bounded(run, "p_obstacle", P_3D)
+    stability.bounded(run, probe, bound)
     stability.energy_not_growing(run, ENERGY_REL)
-    assert stability.peak(run, "p_obstacle") > 1e3, "the front never reached the obstacle's probe"
+    assert stability.peak(run, probe) > hit, f"the front never reached {probe}"
+
+
+def check_dam_3d(run: stability.HardRun) -> None:
+    check_dam_break(run, "p_obstacle", "obstacle_force", P_3D, 1e3)
 
 
 def test_dam_break_3d_obstacle_coarse(tmp_path):
@@ -136,16 +144,7 @@ LEFT_WALL_FILM = (
 
 
 def check_dam_2d_bounded(run: stability.HardRun) -> None:
-    growth = stability.energy_growth(run)
-    print(stability.bounds(run, p_wall_foot_peak_Pa=stability.peak(run, "p_wall_foot"),
-                           wall_force_peak_N_per_m=stability.peak(run, "right_wall_force"),
-                           max_speed_m_s=stability.peak(run, "max_speed"), energy_growth=growth,
-                           water_hammer_Pa=P_2D))
-    stability.finite(run)
-    stability.density_bounded(run, *DENSITY)
-    stability.bounded(run, "p_wall_foot", P_2D)
-    stability.energy_not_growing(run, ENERGY_REL)
-    assert stability.peak(run, "p_wall_foot") > 1e4, "no impact on the right wall"
+    check_dam_break(run, "p_wall_foot", "right_wall_force", P_2D, 1e4, inside=False)
 
 
 @pytest.fixture(scope="module")
