@@ -161,6 +161,12 @@ def explain_dead_rank(out_dir: Path, progs: list[str], tail: str) -> None:
         write_fragment(out_dir, program, {"program": program, "status": "failed", "error": error})
 
 
+def remove_run_files(out_dir: Path) -> None:
+    """The programs' per-rank files of a run (summary fragments, time-series parts, heartbeats)."""
+    for stale in [*out_dir.glob(".summary.*.json"), *out_dir.glob(".timeseries.*.h5"), *out_dir.glob(".alive.*.json")]:
+        stale.unlink()
+
+
 def run_child(case_file, out_dir, sets=(), timeout: float | None = None) -> tuple[subprocess.CompletedProcess, float]:
     """Run a case as ``scripts/run`` does, in a child process, with ``--set`` overrides ``sets``
     and no progress bar (for study and benchmark scripts): (the finished process, wall time s)."""
@@ -211,8 +217,7 @@ def main(argv=None) -> int:
     out_dir = Path(args.out) if args.out else default_out_dir(case)
     created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in [*out_dir.glob(".summary.*.json"), *out_dir.glob(".timeseries.*.h5"), *out_dir.glob(".alive.*.json")]:
-        stale.unlink()
+    remove_run_files(out_dir)
     progress = args.progress or case["output"]["progress"]
     if progress == "auto":
         # mpiexec pipes the ranks' output, so the ranks cannot see our terminal.
@@ -227,6 +232,8 @@ def main(argv=None) -> int:
     if code == 2:  # a program refused the case at set-up (it said why): nothing written
         if created:
             shutil.rmtree(out_dir, ignore_errors=True)
+        else:                  # an existing folder: the heartbeats the ranks wrote before refusing go
+            remove_run_files(out_dir)
         return 2
     if code is None:
         code = 1

@@ -130,3 +130,19 @@ def test_bad_geometry_exit_2_names_key_writes_nothing(tmp_path, capsys, row):
     assert code == 2, err[-3000:]
     assert key in err, err[-3000:]
     assert not out.exists()
+
+
+def test_coupled_refusal_into_an_existing_folder_leaves_it_as_it_was(tmp_path, capsys):
+    """Both programs start (and beat their heartbeats) before the particle side refuses the step:
+    into a folder that exists, exit 2 leaves what the user had there and nothing of the run."""
+    text = (CASES / "fsi_hydrostatic_tank.toml").read_text().replace("[time]\n", "[time]\ndt = 1e-2\n", 1)
+    path = tmp_path / "coupled_dt.toml"
+    path.write_text(text)
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's own file")
+    code = launcher.main([str(path), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err[-3000:]
+    assert "time.dt" in err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
