@@ -146,6 +146,8 @@ def run_particle_side(case: dict, out_dir: Path, progress: str, restart: Path | 
         while p.ongoing:
             t0 = time.perf_counter()
             memento = p.keep_state(sim.save_state, sim.restore_state, memento)
+            if p.implicit:
+                sim.begin_pass(repeat=p.requires_reading_checkpoint)
             rollback_time += time.perf_counter() - t0
             if p.requires_reading_checkpoint:
                 patches.move(*p.read_data())  # this iteration's motion of the structure

@@ -45,7 +45,7 @@ class ParticleState:
     __slots__ = ("case", "dim", "t", "steps", "fluid", "grains", "boundary", "walls", "interface",
                  "decomposition", "gravity", "fluid_constants", "ground_motion", "tank_rotation", "sph",
                  "wall_sph", "wall_tables", "wall_quadrant_tables", "wall_loads", "overflow", "pressure_solve",
-                 "viscous_solve", "solid_sheets")
+                 "viscous_solve", "solid_sheets", "pass_record")
 
     def __init__(self, case: dict):
         self.case = case
@@ -82,6 +82,9 @@ class ParticleState:
         self.pressure_solve = None  # sph.linear_solve.SolveRecord of projection's pressure Poisson solves
         self.viscous_solve = None   # sph.linear_solve.SolveRecord of implicit_viscosity's solves
         self.solid_sheets = None    # fluid_solid.wet_spheres.WetSpheres: adds the spheres' surfaces to the sheets
+        from .pass_record import PassRecord
+
+        self.pass_record = PassRecord()  # the first pass's choices that an implicit step's repeats replay
 
     def particle_sets(self) -> list:
         return [s for s in (self.fluid, self.grains) if s is not None]
@@ -249,7 +252,7 @@ class Simulation:
     def _shared(self) -> dict:
         s = self.state
         return {"case": self.case, "fluid_constants": s.fluid_constants, "wall_tables": s.wall_tables,
-                "wall_quadrant_tables": s.wall_quadrant_tables}
+                "wall_quadrant_tables": s.wall_quadrant_tables, "pass_record": s.pass_record}
 
     def save_state(self):
         """Save everything a step can change, in memory (``rollback.RollbackPoint``), for
@@ -276,6 +279,11 @@ class Simulation:
         self.step = Step(effects, old.fuse)
         self.step.calls, self.step.wall_time, self.step.meter = old.calls, old.wall_time, meter
         self.state, self.probes, self.averaging, self.watch, self.dt_last = state, probes, averaging, watch, dt[0]
+
+    def begin_pass(self, repeat: bool) -> None:
+        """A pass over an implicit coupling step starts, the first or a ``repeat`` (after
+        ``restore_state``): the repeats take the first pass's discrete choices (``pass_record``)."""
+        self.state.pass_record.begin(repeat)
 
     def restore_state(self, saved) -> None:
         """Roll back to ``saved`` (from ``save_state``); the same objects hold the saved values."""

@@ -140,8 +140,12 @@ pressure.  A solve that does not reach ``tolerance`` (relative residual ||b - A 
 in ``max_iterations`` ends the run with the step and the residual.  Each solve's iterations and residual are on ``state.pressure_solve`` (probe kind
 ``pressure_solve``), with the seconds spent in the predictor, assembly, solve and corrector.
 
-Time step (raw, times ``time.cfl``): min(h / |v|max, sqrt(h / |a*|max)) (CFL and force
-limits; no sound speed), with ``laminar_viscosity``'s 0.5 h^2/nu beside it.
+Time step (raw, times ``time.cfl``): min(h / |v|max, sqrt(h / |a*|max), h / sqrt(|g| D)) (CFL,
+force and surface-wave limits; no sound speed), with ``laminar_viscosity``'s 0.5 h^2/nu beside
+it.  The third is the CFL of the long surface gravity wave over the liquid's depth D (its extent
+along gravity, ``surface_wave_step``): the fastest signal of a liquid at rest, where the first
+limit is void; without it a column at rest broke up once h < cfl^2 D (the 2D box at dp = 0.005 m:
+max speed 1.4 sqrt(gD) by 0.2 s; ``tests/hard_cases/test_projection_rest.py``).
 Units: Pa, m/s, s.
 """
 from __future__ import annotations
@@ -286,6 +290,17 @@ def add_surface_mirror(p, void_distance, grad_c, moment, inv_rho0, m_full, acc):
             for e in range(dim):
                 t += ((m_full if a == e else 0.0) - moment[i, a, e]) * (-grad_c[i, e] / gn) / d
             acc[i, a] += p[i] * inv_rho0 * t
+
+
+def surface_wave_step(position, gravity, h: float) -> float:
+    """h / sqrt(|g| D) (s): the CFL limit of the long surface gravity wave, sqrt(g D) m/s, over the
+    liquid's depth D (m), its extent along ``gravity`` (m/s^2); inf without gravity or fluid."""
+    g = float(np.linalg.norm(gravity))
+    if g == 0.0 or len(position) == 0:
+        return np.inf
+    height = position @ (-np.asarray(gravity) / g)
+    depth = float(height.max() - height.min())
+    return h / np.sqrt(g * max(depth, h))
 
 
 @register
@@ -575,5 +590,6 @@ class Projection(Effect):
     def max_time_step(self, state):
         fl = context(state).fl
         limits = [fl.h / self.vmax if self.vmax > 0 else np.inf,
-                  np.sqrt(fl.h / self.amax) if self.amax > 0 else np.inf]
+                  np.sqrt(fl.h / self.amax) if self.amax > 0 else np.inf,
+                  surface_wave_step(state.fluid["position"], fl.gravity, fl.h)]
         return float(min(limits))

@@ -3,8 +3,9 @@
 A *sheet* is one wall seen by a fluid particle: the nearest wall point (from
 ``walls.query.nearest.nearest_wall``) and, near a concave crease such as a
 tank's floor-wall edge or a box corner, the nearest point of each other face
-group whose normal differs by more than the crease angle and that faces the
-first (``find_sheets``; at most ``MAX_SHEETS``).  Per sheet the particle has
+group (a smooth stretch of wall: ``walls.geometry.face_groups``) whose normal
+differs by more than the crease angle and that faces the first
+(``find_sheets``; at most ``MAX_SHEETS``).  Per sheet the particle has
 its signed distance d (m), the normal n, the wall velocity v_w (m/s, the
 barycentric interpolation of the vertex velocities at the wall point) and the
 walls' Meyer mean curvature kappa (1/m, ``walls.curvature``) there, in the
@@ -26,25 +27,35 @@ import warnings
 import numpy as np
 from numba import njit, prange
 
-from ..walls.geometry import smoothing_group_normals
+from ..walls.geometry import face_groups, smoothing_group_normals
 from ..walls.query.bins import build_wall_bins, refresh_wall_bins
 from ..walls.query.candidates import WallCandidateList
-from ..walls.query.cells import closest_point_on_cell
+from ..walls.query.cells import closest_point_on_cell, feature_of, feature_pseudonormal
 from ..walls.query.nearest import nearest_wall, query_rows
 from .neighbour_search import context
 
 MAX_SHEETS = 3   # a box corner in 3D has three walls
 
 
+@njit(cache=True, inline="always")
+def point_velocity(bary, c, cells, vertex_velocity, d):
+    """Component d (m/s) of the velocity of cell c's point with barycentric coordinates ``bary``."""
+    vel = 0.0
+    for a in range(cells.shape[1]):
+        vel += bary[a] * vertex_velocity[cells[c, a], d]
+    return vel
+
+
 @njit(cache=True, parallel=True)
-def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, rows, list_start, list_cells, cutoff,
-                crease_cos, gap, d1, n1, q1, c1, vw1, dist, normal, cell, bary, wvel, count):
+def find_sheets(pos, vertices, cells, cell_normal, face_group, vertex_velocity, rows, list_start, list_cells,
+                cutoff, crease_cos, gap, d1, n1, q1, c1, vw1, dist, normal, cell, bary, wvel, count):
     """Wall sheets of each particle (up to S): the nearest wall point, then concave creases.
 
     Sheet 0 is the nearest wall point (d1, n1, q1, c1, vw1 from
     ``walls.query.nearest_wall``).  A further sheet is the nearest point of the
-    cells within ``cutoff`` whose face normal makes an angle above the crease
-    angle with every sheet's normal (n_c . n_k < ``crease_cos``) and which faces
+    cells within ``cutoff`` of another face group than every sheet's
+    (``face_group``, ``walls.geometry.face_groups``), whose face normal makes an angle
+    above the crease angle with every sheet's normal (n_c . n_k < ``crease_cos``) and which faces
     every sheet and is faced by it ((q_c - q_k) . n_k > gap and
     (q_k - q_c) . n_c > gap): a concave edge or corner (a tank's floor and side
     wall).  Convex creases (the edge of an obstacle) do not qualify: there the
@@ -57,7 +68,6 @@ def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, rows, list_s
     n, dim = pos.shape
     S = dist.shape[1]
     cut2 = cutoff * cutoff
-    nvc = cells.shape[1]
     for i in prange(n):
         count[i] = 0
         if c1[i] < 0:
@@ -91,6 +101,11 @@ def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, rows, list_s
                 c = list_cells[kk]
                 ok = True
                 for s in range(m):
+                    if face_group[c] == face_group[cell[i, s]]:
+                        # the same smooth wall further round (a cylinder's far side): its
+                        # curvature is the curvature tables' business, not a sheet's
+                        ok = False
+                        break
                     dot = 0.0
                     for d in range(dim):
                         dot += cell_normal[c, d] * ns[s, d]
@@ -129,15 +144,55 @@ def find_sheets(pos, vertices, cells, cell_normal, vertex_velocity, rows, list_s
                 normal[i, m, d] = cell_normal[bc, d]
                 ns[m, d] = cell_normal[bc, d]
                 qs[m, d] = bq[d]
-                vel = 0.0
-                for a in range(nvc):
-                    vel += bb[a] * vertex_velocity[cells[bc, a], d]
-                wvel[i, m, d] = vel
+                wvel[i, m, d] = point_velocity(bb, bc, cells, vertex_velocity, d)
             for a in range(3):
                 bary[i, m, a] = bb[a]
             cell[i, m] = bc
             m += 1
         count[i] = m
+
+
+@njit(cache=True, parallel=True)
+def refit_sheets(pos, vertices, cells, cell_edges, cell_normal, edge_normal, vertex_normal, vertex_velocity,
+                 count, cell, dist, normal, bary, wvel):
+    """The sheets of given cells (``count``, ``cell`` from an earlier ``find_sheets``) at the particles'
+    present positions: the closest point on each sheet's cell, its signed distance, normal,
+    barycentric coordinates and wall velocity, as ``find_sheets`` computes them for that cell
+    (sheet 0 signed by the pseudonormal of the closest feature, as ``nearest_wall``; the
+    others by the cell normal).  Writes dist, normal, bary, wvel.
+    """
+    n, dim = pos.shape
+    for i in prange(n):
+        px = pos[i, 0]
+        py = pos[i, 1]
+        pz = pos[i, 2] if dim == 3 else 0.0
+        for k in range(count[i]):
+            c = cell[i, k]
+            qx, qy, qz, u, v, w, code = closest_point_on_cell(px, py, pz, c, vertices, cells, dim)
+            dx, dy, dz = px - qx, py - qy, pz - qz
+            if k == 0:
+                kind, index = feature_of(c, code, dim, cells, cell_edges)
+                sx, sy, sz = feature_pseudonormal(kind, index, cell_normal, edge_normal, vertex_normal)
+            else:
+                sx = cell_normal[c, 0]
+                sy = cell_normal[c, 1]
+                sz = cell_normal[c, 2] if dim == 3 else 0.0
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            sign = 1.0 if dx * sx + dy * sy + dz * sz >= 0.0 else -1.0
+            dist[i, k] = sign * r
+            d3 = (dx, dy, dz)
+            s3 = (sx, sy, sz)
+            b3 = (u, v, w)
+            for d in range(dim):
+                if k == 0 and r > 0.0:
+                    normal[i, k, d] = sign * d3[d] / r
+                elif k == 0:
+                    normal[i, k, d] = s3[d]
+                else:
+                    normal[i, k, d] = cell_normal[c, d]
+                wvel[i, k, d] = point_velocity(b3, c, cells, vertex_velocity, d)
+            for a in range(3):
+                bary[i, k, a] = b3[a]
 
 
 @njit(cache=True, parallel=True)
@@ -198,6 +253,8 @@ class WallContext:
         self.bins = None
         self.corner_normal = None
         self.corner_key = None
+        self.face_group = None      # (C,) walls.geometry.face_groups at the crease angle
+        self.face_group_key = None
         self.curvature_warned = False
 
     def resize(self, n, dim):
@@ -257,17 +314,30 @@ def locate_sheets(state, cutoff: float, skin: float, crease_angle: float, curvat
         wc.bins = refresh_wall_bins(wc.bins, mesh)
     bins = wc.bins
     x = f["position"]
-    cand = wc.candidates
-    if cand.stale(x, mesh, pset=f):
-        cand.build(x, np.full(f.count, cutoff), mesh, bins, pset=f)
-    lists = cand.current(f)
-    hits = nearest_wall(x, mesh, bins, cutoff, lists)
-    rows, list_start, list_cells = query_rows(x, mesh, bins, lists, "wall sheets")
     dist, normal, wvel, kap = _views(f, dim)
-    find_sheets(x, mesh.vertices, mesh.cells, mesh.cell_normal, mesh.vertex_velocity, rows, list_start, list_cells,
-                cutoff, math.cos(crease_angle), 1e-9 * cutoff,
-                hits.distance, hits.normal, hits.wall_point, hits.cell, hits.wall_velocity,
-                dist, normal, wc.cell, wc.bary, wvel, wc.count)
+    kept = state.pass_record.replay("wall sheets")
+    if kept is not None and kept[0].shape[0] == f.count:
+        # a repeated pass of an implicit coupling step: the first pass's cells (``pass_record``)
+        wc.count[:], wc.cell[:] = kept
+        refit_sheets(x, mesh.vertices, mesh.cells, mesh.cell_edges, mesh.cell_normal, mesh.edge_normal,
+                     mesh.vertex_normal, mesh.vertex_velocity, wc.count, wc.cell, dist, normal, wc.bary, wvel)
+    else:
+        cand = wc.candidates
+        if cand.stale(x, mesh, pset=f):
+            cand.build(x, np.full(f.count, cutoff), mesh, bins, pset=f)
+        lists = cand.current(f)
+        hits = nearest_wall(x, mesh, bins, cutoff, lists)
+        rows, list_start, list_cells = query_rows(x, mesh, bins, lists, "wall sheets")
+        if wc.face_group_key != (mesh.n_cells, crease_angle):
+            # from the walls' first shape: a deforming wall keeps its creases
+            wc.face_group = face_groups(mesh.cell_edges if dim == 3 else mesh.cells, mesh.cell_normal,
+                                        crease_angle)
+            wc.face_group_key = (mesh.n_cells, crease_angle)
+        find_sheets(x, mesh.vertices, mesh.cells, mesh.cell_normal, wc.face_group, mesh.vertex_velocity, rows,
+                    list_start, list_cells, cutoff, math.cos(crease_angle), 1e-9 * cutoff,
+                    hits.distance, hits.normal, hits.wall_point, hits.cell, hits.wall_velocity,
+                    dist, normal, wc.cell, wc.bary, wvel, wc.count)
+        state.pass_record.keep("wall sheets", (wc.count.copy(), wc.cell.copy()))
     if wc.corner_key is not mesh.vertices:      # move_to replaces the vertex array
         wc.corner_normal = corner_normals(mesh)
         wc.corner_key = mesh.vertices

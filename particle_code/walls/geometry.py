@@ -271,6 +271,30 @@ def smoothing_group_normals(vertices, cells, cell_normal, crease_angle: float) -
     return out
 
 
+def face_groups(joints, cell_normal, crease_angle: float) -> np.ndarray:
+    """(C,) int64 label of each cell's face group: the cells joined to it across shared
+    ``joints`` (C, k) -- the cells' edge ids in 3D (``cell_edges``), their vertices in 2D --
+    whose normals differ by less than ``crease_angle`` (rad).
+
+    A tank's faceted cylindrical wall is one group and its floor another: the wall bends by
+    the facet angle at every edge, never by the crease angle, however far it turns in all.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    nc, k = joints.shape
+    joint = joints.ravel()
+    owner = np.repeat(np.arange(nc), k)
+    order = np.argsort(joint, kind="stable")
+    joint, owner = joint[order], owner[order]
+    # each cell with the next one on the same joint (two on a manifold edge)
+    same = joint[1:] == joint[:-1]
+    left, right = owner[:-1][same], owner[1:][same]
+    smooth = np.einsum("ij,ij->i", cell_normal[left], cell_normal[right]) > np.cos(crease_angle)
+    graph = coo_matrix((np.ones(int(smooth.sum())), (left[smooth], right[smooth])), shape=(nc, nc))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
 def edge_pseudonormals(cell_edges, cell_normal, n_edges) -> np.ndarray:
     """Edge pseudonormals (Baerentzen & Aanaes 2005): n_e = (n_1 + n_2)/|n_1 + n_2|.
 

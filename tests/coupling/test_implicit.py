@@ -253,6 +253,25 @@ def test_implicit_dead_load_converges_at_second_pass_and_equals_staggered(tmp_pa
 
 
 @pytest.mark.mpi
+def test_implicit_tank_with_wall_weights_converges_every_step(tmp_path):
+    """Water in the elastic tank at dp = 0.05 m, wall weights on the FEM wet surface: every step
+    converges in a few passes (measured: 3 at most).  Before the repeated passes took the first
+    pass's wall sheets (``particle_code.pass_record``), particles equidistant from two facets
+    of the 24-facet wall flipped between them from pass to pass, the interface force jumped by
+    1e-3 of itself, and coupling step 7 never converged (50 iterations, displacement change
+    stuck at 2e-3 against the tolerance 1e-3)."""
+    out = tmp_path / "tank"
+    proc = run_case(CASES / "fsi_hydrostatic_tank.toml", out, "--set", "fluid.spacing=0.05",
+                    "--set", "coupling.scheme=implicit", "--set", "coupling.acceleration=iqn-ils",
+                    "--set", "time.end=0.02", "--set", "output.plots=false", "--set", "structure.snapshots=false",
+                    timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = _summary(out)["fem"]["coupling"]
+    print(report)
+    assert report["unconverged_steps"] == 0 and report["max_iterations_taken"] <= 5
+
+
+@pytest.mark.mpi
 @pytest.mark.parametrize("policy", ["stop", "warn"])
 def test_unconverged_step_stops_or_warns(tmp_path, policy):
     """max_iterations = 1 cannot converge a step that moves the structure."""

@@ -9,21 +9,17 @@ with time.cfl = 0.1 (dt 3.19e-3 s) it stays at rest (max speed 2.2e-7 sqrt(gH) a
 threshold fits a step limit the projection lacks, the surface gravity wave's CFL h / sqrt(g H)
 (7.1e-3 s here; 1.43e-2 s at dp = 0.01 m, where the step 1.13e-2 s is stable): the step
 cfl sqrt(h / g) exceeds it once h < cfl^2 H (h = 2 dp < 0.0125 m here), so the finer the spacing,
-the sooner a column at rest breaks; strict xfail until the
-projection's time step has it.
+the sooner a column at rest breaks.  The projection's step now has that limit
+(``projection.surface_wave_step``): asserted here, the column at dp = 0.005 m and cfl 0.25 stays
+at rest, its step the surface wave's 0.25 h / sqrt(g D).
 """
 import math
-
-import pytest
 
 from tests.sph import harness, wall_cases
 
 H = 0.2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: dp = 0.005 m at time.cfl = 0.25 (dt 7.98e-3 s) blows up by 0.2 s (max speed 1.38 sqrt(gH)); "
-    "stable at cfl 0.1: the projection's step has no surface-wave CFL limit h / sqrt(g H)"))
 def test_projection_box_at_rest_at_a_fine_spacing():
     dp = 0.005
     sim = harness.simulation(harness.CASES / "isph_ww_hydrostatic_box.toml",
@@ -32,4 +28,7 @@ def test_projection_box_at_rest_at_a_fine_spacing():
     err, vmax = wall_cases.hydrostatic_errors(sim.state, H, 3 * dp)
     print(f"dp {dp}: {sim.state.steps} steps to {sim.state.t:.3f} s, pressure L2 {err:.3g}, max speed "
           f"{vmax:.3g} sqrt(gH)")
+    fl = sim.state.sph.fl
+    wave = 0.25 * fl.h / math.sqrt(9.81 * H)
+    assert abs(sim.time_step() / wave - 1) < 0.05, (sim.time_step(), wave)   # the step the surface wave sets
     assert err < 0.01 and vmax < 1e-3 and math.isfinite(err)

@@ -93,19 +93,10 @@ def test_rerun_reads_every_result_from_the_cache(cheap):
 
 
 # Runs that fail, each with its diagnosis; the slow test asserts they still fail (and nothing else does),
-# so that a fix shows up.  The implicit coupling on the coarse tank (dp = 0.05 m): at coupling step 7
-# the fluid's interface force switches between two states 1e-3 apart from one iteration to the next
-# (relative force change 1.0e-3, then 1e-7, then 1.0e-3 again), so the displacement change stalls at
-# 0.2 % against the 0.1 % tolerance with IQN-ILS, Aitken and IQN-ILS without reuse alike, and the run
-# ends with the NotConverged message (also at dp = 0.04 and 0.0333 m; dp = 0.025 m converges every
-# step).  Measured: the wall-weight sheets are found anew in every iteration and change discretely
-# from one iteration of a step to the next -- their number (713, 687, 696, ... within step 7, for
-# interface motions a fraction of a micrometre apart) and, at a constant number, the sheet cells of
-# some particles (two assignments alternating) -- so F(x) jumps; why so many sheets change for so
-# small a motion is not yet known.
-# Fix to make: keep a coupling step's sheet assignment over its iterations (or blend the sheet normal
-# across facet seams).
-KNOWN_FAILURES = {("coupled_tank", "implicit IQN-ILS", "dp=0.05")}
+# so that a fix shows up.  None now: the implicit coupling on the coarse tank (dp = 0.05 m) did not converge
+# at coupling step 7 until the repeated passes took the first pass's wall sheets (particle_code.pass_record;
+# tests/coupling/test_implicit.py).
+KNOWN_FAILURES = set()
 
 
 @pytest.mark.slow

@@ -112,15 +112,16 @@ def test_the_walls_load_is_minus_their_force_and_wall_viscosity_is_a_predictor_f
 
 
 def test_a_wall_does_not_pull_liquid_leaving_it():
-    # the column moving off the left wall at 0.15 m/s (1.4 g dt): the Neumann condition would hold it back with
-    # a mirror in tension.  Those sheets are dry, and on the wet ones the mirror past the depth where its
-    # pressure reaches 0 is (the slabs): no wall force on any particle points into a wall.  Measured: 13 of 80
-    # left-wall sheets push (the others dry), 13 with a slab; the smallest force along a normal 0.  (At 0.3 m/s
-    # the three solves of the step leave one sheet at -0.2 N, of 38 N the largest.)
+    # the column moving off the left wall at 1.4 g dt: the Neumann condition would hold it back with a mirror
+    # in tension.  Those sheets are dry, and on the wet ones the mirror past the depth where its pressure
+    # reaches 0 is (the slabs): no wall force on any particle points into a wall.  Measured: 12 of 80
+    # left-wall sheets push (the others dry); the smallest force along a normal 0.  (At 2.8 g dt the three
+    # solves of the step leave one sheet at -0.2 N, of 38 N the largest; at 4.2 g dt, -0.10 N of 52 N.)
     sim = wcs.simulation(BOX)
     f = sim.state.fluid
-    f["velocity"][:, 0] = 0.15
-    sim.advance(sim.time_step())
+    dt = sim.time_step()
+    f["velocity"][:, 0] = 1.4 * 9.81 * dt
+    sim.advance(dt)
     wc = sim.state.wall_sph
     normal = f["wall_normal"].reshape(f.count, 3, 2)
     k = np.arange(3)[None, :] < wc.count[:, None]

@@ -34,14 +34,15 @@ def _checked_queries(monkeypatch, seen):
         seen["near_wall"] = max(seen["near_wall"], int((ref.cell >= 0).sum()))
         return got
 
-    def find_both(x, vertices, cells, cell_normal, vertex_velocity, rows, list_start, list_cells, *rest):
+    def find_both(x, vertices, cells, cell_normal, group, vertex_velocity, rows, list_start, list_cells, *rest):
         args, outs = rest[:8], rest[8:]
-        find(x, vertices, cells, cell_normal, vertex_velocity, rows, list_start, list_cells, *args, *outs)
+        find(x, vertices, cells, cell_normal, group, vertex_velocity, rows, list_start, list_cells, *args, *outs)
         bins = seen["sim"].state.wall_sph.bins
         ref_rows = np.empty(x.shape[0], dtype=np.int64)
         bin_rows(x, bins.lo, bins.bin_size, bins.n_bins, ref_rows)
         ref = [np.array(o, copy=True) for o in outs]
-        find(x, vertices, cells, cell_normal, vertex_velocity, ref_rows, bins.bin_start, bins.bin_cells, *args, *ref)
+        find(x, vertices, cells, cell_normal, group, vertex_velocity, ref_rows, bins.bin_start, bins.bin_cells,
+             *args, *ref)
         for a, b in zip(outs, ref):
             assert np.array_equal(a, b)
         seen["creases"] = max(seen["creases"], int((ref[-1] > 1).sum()))
@@ -66,7 +67,10 @@ def test_candidates_give_the_bin_search_sheets(case, monkeypatch):
     print(f"{case}: {seen['nearest']} steps, {sorts} neighbour sorts, {cand.builds} candidate listings, "
           f"{cand.lists.per_sphere:.1f} cells per particle, up to {seen['near_wall']} particles near a wall, "
           f"{seen['creases']} with two or more sheets")
-    assert seen["nearest"] > 100 and seen["near_wall"] > 50 and seen["creases"] > 10
+    assert seen["nearest"] > 100 and seen["near_wall"] > 50
+    # the dam break's tank has creases; the sphere is one smooth face group, whose far side is no
+    # second sheet (walls.geometry.face_groups)
+    assert seen["creases"] > 10 if case == "spheric" else seen["creases"] == 0
     # the lists outlived neighbour sorts (rows followed) and were made anew as motion used up the skin
     assert 3 <= cand.builds < sorts
 

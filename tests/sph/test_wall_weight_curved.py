@@ -27,28 +27,13 @@ with, 7.26e-3 without (at h/dp = 3: 0.27e-3 vs 9.7e-3).
 from __future__ import annotations
 
 import math
-import types
 import warnings
 
 import numpy as np
 
 from particle_code.sph import wall_weight as ww
 from particle_code.sph.kernels import KERNELS
-from particle_code.sph.wall_sheets import sheet_fields
-
-
-def _state(x, mesh, h, dp, kernel):
-    """A minimal state for update_sheets: fluid positions, walls, SPH constants."""
-    from particle_code.fields import ParticleSet
-
-    n, dim = x.shape
-    f = ParticleSet("fluid", n, dim)
-    f.set("position", x)
-    f.allocate(sheet_fields(dim))
-    kern = KERNELS[kernel]
-    fl = types.SimpleNamespace(h=h, dp=dp, kernel=kern, dim=dim, support=kern.support(h))
-    st = types.SimpleNamespace(fluid=f, walls=mesh, steps=0, sph=types.SimpleNamespace(fl=fl))
-    return st
+from tests.sph.wall_cases import sheet_state
 
 
 def _rings_2d(R, dp, n_rings):
@@ -79,7 +64,7 @@ def _closure(x, vol, probe, mesh, h, dp, kernel, curvature):
     """sum_j V_j W_ij + Z_i - 1 at the probe particles (indices into x)."""
     dim = x.shape[1]
     kern = KERNELS[kernel]
-    st = _state(x[probe], mesh, h, dp, kernel)
+    st = sheet_state(x[probe], mesh, h, dp, kernel)
     T = ww.weight_tables(st, "lattice")
     wc = ww.update_sheets(st, kern.support(h), math.radians(45.0), curvature, T, False)
     out = []
@@ -151,7 +136,7 @@ def test_curvature_beyond_the_tables_warns():
     h, dp = 0.1, 0.05
     R = 2 * h
     x, _ = _rings_2d(R, dp, 2)
-    st = _state(x, shapes.circle([0.0, 0.0], R, dp / 2), h, dp, "wendland_c2")
+    st = sheet_state(x, shapes.circle([0.0, 0.0], R, dp / 2), h, dp, "wendland_c2")
     T = ww.weight_tables(st, "lattice")
     with pytest.warns(RuntimeWarning, match="beyond the curvature tables"):
         ww.update_sheets(st, KERNELS["wendland_c2"].support(h), math.radians(45.0), True, T, False)

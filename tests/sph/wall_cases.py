@@ -2,9 +2,27 @@
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
+
+def sheet_state(x, mesh, h, dp, kernel):
+    """A minimal state for ``wall_sheets.locate_sheets`` and ``wall_weight.update_sheets``: fluid
+    positions ``x`` (N, dim) m, the wall ``mesh``, the SPH constants h and dp (m), ``kernel``'s name."""
+    from particle_code.fields import ParticleSet
+    from particle_code.pass_record import PassRecord
+    from particle_code.sph.kernels import KERNELS
+    from particle_code.sph.wall_sheets import sheet_fields
+
+    n, dim = x.shape
+    f = ParticleSet("fluid", n, dim)
+    f.set("position", x)
+    f.allocate(sheet_fields(dim))
+    kern = KERNELS[kernel]
+    fl = types.SimpleNamespace(h=h, dp=dp, kernel=kern, dim=dim, support=kern.support(h))
+    return types.SimpleNamespace(fluid=f, walls=mesh, steps=0, sph=types.SimpleNamespace(fl=fl),
+                                 pass_record=PassRecord())
 
 
 def simulation(path, overrides=()):

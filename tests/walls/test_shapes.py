@@ -151,3 +151,32 @@ def test_corner_normals_follow_the_smoothing_group_at_a_crease():
     np.testing.assert_allclose(cn[f], np.tile([0.0, 0.0, 1.0], (f.sum(), 1)), atol=1e-12)
     # a facet normal there differs from the radial one by up to half the facet angle
     assert np.abs(m.cell_normal[np.nonzero(s)[0], :2] - radial[s]).max() > 0.02
+
+
+@pytest.mark.parametrize("make, groups", [
+    (lambda: shapes.cylinder(0.25, 0.35, 0.05), 2),                       # side wall, base
+    (lambda: shapes.box([0, 0, 0], [1, 1, 1], 0.25, open_top=True), 5),   # floor, four walls
+    (lambda: shapes.sphere([0, 0, 0], 0.2, 0.05), 1),
+    (lambda: shapes.circle([0, 0], 0.25, 0.05), 1),                       # 32 segments, 11 deg apart
+    (lambda: shapes.rectangle([0, 0], [1, 1], 0.1, open_top=True), 3),
+], ids=["cylinder", "open-box", "sphere", "circle", "open-rectangle"])
+def test_face_groups_are_the_smooth_stretches_of_wall(make, groups):
+    """A faceted curved wall is one group however far it turns; creases separate groups."""
+    from particle_code.walls.geometry import face_groups
+
+    m = make()
+    label = face_groups(m.cell_edges if m.dim == 3 else m.cells, m.cell_normal, np.radians(45.0))
+    assert len(np.unique(label)) == groups
+    if m.dim == 3 and groups == 2:   # the cylinder: the base's cells are those facing up
+        up = m.cell_normal[:, 2] > 0.99
+        assert len(np.unique(label[up])) == 1 and len(np.unique(label[~up])) == 1
+
+
+def test_face_groups_follow_the_crease_angle():
+    """A hexagon bends 60 deg at each corner: six groups below that crease angle, one above."""
+    from particle_code.walls.geometry import face_groups
+
+    m = shapes.polyline([[np.cos(a), np.sin(a)] for a in np.linspace(0, 2 * np.pi, 7)[:-1]], closed=True)
+    assert m.n_cells == 6
+    assert len(np.unique(face_groups(m.cells, m.cell_normal, np.radians(45.0)))) == 6
+    assert len(np.unique(face_groups(m.cells, m.cell_normal, np.radians(75.0)))) == 1
