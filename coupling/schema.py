@@ -48,6 +48,8 @@ SECTIONS = {
                                 "load the interface, off for a prescribed load"),
             "window": Int(default=20, min=2, doc="coupling steps over which the energy growth is measured"),
             "growth": Float(default=1.5, min=1.0, doc="energy factor over the window that counts as growing"),
+            "trend": Int(default=5, min=1, doc="windows over which a steady rise (window after window) by the "
+                                               "growth factor in all counts as growing too (slow divergence)"),
             "ceiling": Float(default=5.0, positive=True,
                              doc="energy / (mean interface force . displacement) beyond which growth is "
                                  "unstable (a stable run under a dead load stays below 1)"),

@@ -19,10 +19,16 @@ Test, every coupling step n on the structure side (J, N, m):
   pressure) can do through the interface motion, i.e. what the fluid's potential
   energy can supply.  A structure under a suddenly applied dead load F has
   E = F . u <= S exactly (undamped), so E / S <= 1 in a stable run;
-- unstable when E_n > ``ceiling`` S_n and E_n > ``growth`` E_{n - window}: energy
-  still growing and well beyond the supply.  For an oscillation of amplitude A
+- unstable when E_n > ``ceiling`` S_n and the energy is still growing: fast,
+  E_n > ``growth`` E_{n - window}, or slowly and steadily, rising from each of the
+  last ``trend`` windows' starts to the next and by ``growth`` over them all
+  (E_{n - trend window} < ... < E_{n - window} < E_n, E_n > ``growth`` E_{n - trend window});
+  well beyond the supply either way.  For an oscillation of amplitude A
   about the static deflection u_s, E / S ~ A / (2 u_s): the default ceiling 5
-  trips at about ten times the static deflection.
+  trips at about ten times the static deflection.  The slow test is there because
+  just past the limit the growth is slow: measured on the panel at twice its limit,
+  x1.15 per 20-step window, the energy x250 over 0.4 s, which the fast test alone
+  let run to the end with status "ok".
 
 The guard assumes a passive fluid: a fluid driven by base excitation or a fast
 impact can legitimately put more energy in (raise ``ceiling`` or set
@@ -57,12 +63,13 @@ class EnergyGuard:
         s = case["coupling"]["stability"]
         self.active = guard_active(case)
         self.window, self.growth, self.ceiling = int(s["window"]), float(s["growth"]), float(s["ceiling"])
-        self.energy = deque(maxlen=self.window + 1)   # E over the last window + 1 steps
+        self.trend = int(s["trend"])
+        self.energy = deque(maxlen=self.trend * self.window + 1)   # E over the last trend windows + 1 steps
         self.forces = deque(maxlen=self.window)       # vertex forces (V, 3) of the last window steps
         self.force_sum = None
         self.supply = 0.0
         self.report = {"guard": "energy" if self.active else "off", "window": self.window,
-                       "growth": self.growth, "ceiling": self.ceiling, "max_energy_J": 0.0,
+                       "growth": self.growth, "trend": self.trend, "ceiling": self.ceiling, "max_energy_J": 0.0,
                        "max_energy_over_supply": 0.0, "max_interface_displacement_m": 0.0,
                        "unstable_at_s": None}
 
@@ -90,14 +97,30 @@ class EnergyGuard:
         if len(self.energy) <= self.window:
             return  # the first window: the start-up transient, nothing to compare with yet
         r["max_energy_over_supply"] = max(r["max_energy_over_supply"], float(ratio))
-        before = self.energy[0]
-        if ratio > self.ceiling and energy > self.growth * before:
+        if ratio <= self.ceiling:
+            return
+        growing = self.growing()
+        if growing:
+            before, steps = growing
             r["unstable_at_s"] = t
             raise UnstableCoupling(
                 f"fem side, coupling step {step}, t = {t:.6g} s: interface energy grows: the structure's energy "
-                f"rose from {before:.3g} J to {energy:.3g} J over the last {self.window} coupling steps, "
+                f"rose from {before:.3g} J to {energy:.3g} J over the last {steps} coupling steps, "
                 f"{ratio:.3g} times the {self.supply:.3g} J that the fluid's mean load can supply through the "
                 f"interface motion (max interface displacement {umax:.3g} m). The sequential-staggered coupling "
                 "is unstable (added-mass effect: too much fluid mass against the structure's mass per "
                 "coupling step); use a smaller coupling.dt or a heavier/thicker structure, or set "
                 "[coupling.stability] guard = \"off\" to run on")
+
+    def growing(self):
+        """(energy at its start J, coupling steps) of the growth the test of the module doc sees, or None."""
+        e, w = self.energy, self.window
+        now = e[-1]
+        if now > self.growth * e[-1 - w]:
+            return e[-1 - w], w
+        if len(e) < self.trend * w + 1:
+            return None
+        starts = [e[-1 - k * w] for k in range(self.trend, -1, -1)]   # oldest first, now last
+        if all(a < b for a, b in zip(starts, starts[1:])) and now > self.growth * starts[0]:
+            return starts[0], self.trend * w
+        return None

@@ -33,12 +33,12 @@ whose interface energy grows over ``window`` = 20 coupling steps by ``growth`` =
   the interface energy growth, the sequential-staggered coupling's instability, the added-mass
   effect and coupling.dt.  Measured: stopped at 0.106 s (coupling step 150), max |u| 3.9e-4 m =
   9.6 u_s, energy / supply 5.73; 12.5 s.
-- EXPECTED FAILURE (xfail strict, slow): staggered at lam = 0.032 (2 x the limit) should end the
-  same way; the code runs it to the end with exit code 0, status "ok", the panel's oscillation
-  growing steadily: max |u| 7.6e-4 m = 19 u_s by 0.3 s, energy / supply 10.6 against the ceiling 5
-  (in a run to 0.4 s without the energy probe: 1.0e-4 m at 0.05 s, 3.4e-4 at 0.2 s, 1.4e-3 m = 34
-  u_s at 0.4 s, the structure's energy x250 over 0.4 s), but by only x1.15 per 20-step window,
-  below the guard's growth factor 1.5, so the guard never trips; 40 s.
+- 2 x the limit, staggered, lam = 0.032 (slow): the same clear error.  The panel's oscillation grows
+  steadily but slowly here (in a run without the guard: 1.0e-4 m at 0.05 s, 3.4e-4 at 0.2 s, 1.4e-3 m
+  = 34 u_s at 0.4 s, the structure's energy x250 over 0.4 s), by only x1.15 per 20-step window,
+  below the guard's growth factor 1.5: the guard used to let it run to the end with status "ok".
+  Its trend test (a steady rise over 5 windows, x1.5 over them all) stops it.  Measured: stopped at
+  0.219 s, max |u| 3.92e-4 m = 9.6 u_s, energy / supply 5.11; 48 s.
 - just outside, implicit (IQN-ILS, ``coupling.scheme = "implicit"``), lam = 0.063 (slow, twice): the
   bounds of the inside run, every step converged.  Measured (429 coupling steps, 2.04 passes a step,
   at most 5): max |u| 1.62 u_s, mean 0.9998 u_s, p_panel 1.71 kPa, rho/rho0 [1.0003, 1.0046], energy
@@ -178,16 +178,17 @@ def test_panel_just_outside_the_limit_stops_with_a_clear_error(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured at lam = 0.032 (2 x the limit): the staggered run ends 'ok' (exit 0) while the panel's "
-    "oscillation grows steadily (7.6e-4 m = 19 u_s by 0.3 s, 34 u_s by 0.4 s; energy / supply 10.6 against "
-    "the ceiling 5), by only x1.15 per 20-step window, below the energy guard's growth factor 1.5: the "
-    "guard misses a slow divergence"))
 def test_panel_twice_the_limit_stops_with_a_clear_error(tmp_path):
     proc, summary, guard = staggered_run(tmp_path / "growing", GROWING, 900)
     print(f"lam = {lam(GROWING):.4f}: exit {proc.returncode}, status {summary['status']}, max |u| "
-          f"{guard['max_interface_displacement_m']:.3g} m, energy / supply {guard['max_energy_over_supply']:.3g}")
+          f"{guard['max_interface_displacement_m']:.3g} m, energy / supply {guard['max_energy_over_supply']:.3g}, "
+          f"stopped at {guard['unstable_at_s']} s")
     assert proc.returncode == 1 and "interface energy grows" in summary.get("error", "")
+    # stopped by the slow test of the guard at about the fast test's amplitude (just outside: 9.6 u_s)
+    from tests.coupling.test_fsi_panel import static_centre_deflection
+
+    u_s = abs(static_centre_deflection()[2])
+    assert guard["max_interface_displacement_m"] < 12 * u_s
 
 
 @pytest.mark.slow
