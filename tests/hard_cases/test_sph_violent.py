@@ -29,24 +29,20 @@ from 0.8 to 2.0 m (the run-up reaches 1.25 m at 1.0 s and would go over the case
 not a leak of the method), to 1.6 s: impact on the right wall at 0.48 s, run-up, the plunging jet
 falling back onto the water 1.2-1.5 s; pressure probe ``p_wall_foot`` at the right wall's foot,
 U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
-- slow (62 s), the case's dp = 0.01 m (1 800 particles, 16 236 steps): p_wall_foot peak 42.7 kPa,
-  rho/rho0 [0.9712, 1.0854], largest speed 7.2 m/s, energy growth 4.6e-6: bounded (passes); the
-  same run twice, identical;
-  EXPECTED FAILURE (xfail strict): 1 particle outside from 0.487 s to about 1 s.  Diagnosis: a
-  film of a few particles drains down the left wall after the column has left it; its pressure is
-  negative (tension, -10 to -800 Pa at the free surface), and the wall particles' pressure,
-  extrapolated from it (Adami et al. 2012, ``particle_walls.extrapolated_state``), is negative too,
-  so the wall pulls: one particle is drawn past the first row of wall particles (x = -0.0059 m,
-  the row at -0.005 m) and slides down between the first and second rows.  A wall cannot pull; a
-  fix (the wall pressure clamped at the background pressure, as the projection's walls do) changes
-  every particle-wall case and is left to its own issue.
-- at 2 x the resolution (dp = 0.005 m, 7 200 particles, 1.2 s, 137 s, outside the tests): the
-  same, from 0.167 s (2 particles, 0.1 dp past the first row); p_wall_foot 46.6 kPa, rho/rho0
-  [0.9568, 1.0560], energy growth 1.9e-4.
+- slow (55 s), the case's dp = 0.01 m (1 800 particles, 16 349 steps): p_wall_foot peak 33.1 kPa,
+  rho/rho0 [0.9153, 1.0933], largest speed 7.3 m/s, energy growth 4.6e-6, 0 outside: bounded and
+  inside; the same run twice, identical.  Before the wall particles' pressure was held at the
+  background (``particle_walls.extrapolated_state``), 1 particle was outside from 0.487 s to about
+  1 s: a film of a few particles drains down the left wall after the column has left it, its
+  pressure is negative (tension, -10 to -800 Pa at the free surface), the wall particles'
+  pressure extrapolated from it (Adami et al. 2012) was negative too, and the wall pulled one
+  particle past its first row (x = -0.0059 m, the row at -0.005 m).
+- at 2 x the resolution (dp = 0.005 m, 7 200 particles, to 1.2 s, outside the tests): 24 487 steps,
+  227 s on the loaded machine, 0 outside (2 from 0.167 s before the clamp), p_wall_foot 72.0 kPa,
+  rho/rho0 [0.9420, 1.0754], energy growth 0.
 - slow, 4 x the resolution (dp = 0.0025 m, 28 800 particles), twice: not run here.  Its first 0.03 s
   took 1 137 steps at 14 ms a step (one core), so 1.6 s is ~60 000 steps, 15-20 min a run, over
-  30 min for the two; its inside test assumes the leak seen at 1 x and 2 x (strict: a 4 x run
-  that holds every particle fails it, and says so).
+  30 min for the two.
 
 ``cases/sph_squeezed_sphere.toml`` at 5 x its squeeze rate (``effects.wall_motion.walls[0].frequency``
 2 -> 10 Hz; largest wall speed, at the poles, 2 R a pi f / 1.1^3 = 0.94 m/s = 0.094 c0), one squeeze and release (0.06 + 0.1 s), twice:
@@ -135,14 +131,6 @@ DAM_2D_SETS = (
     ' {name="right_wall_force", kind="wall_force", box_min=[1.61, 0.0], box_max=[1.8, 2.5]},'
     ' {name="max_speed", kind="max_speed"}]')
 P_2D = water_hammer(1000.0, 35.0, 0.6)     # 170 kPa
-LEFT_WALL_FILM = (
-    "measured: 1 fluid particle outside from 0.487 s to ~1 s at dp = 0.01 m (2 from 0.167 s at 0.005 m): "
-    "a film draining down the left wall is in tension (p -10 to -800 Pa), the wall particles' pressure "
-    "extrapolated from it (Adami 2012) is negative too, and the wall pulls one particle past its first "
-    "row of wall particles; a wall cannot pull (clamping the wall pressure at the background changes "
-    "every particle-wall case: its own issue)")
-
-
 def check_dam_2d_bounded(run: stability.HardRun) -> None:
     check_dam_break(run, "p_wall_foot", "right_wall_force", P_2D, 1e4, inside=False)
 
@@ -158,7 +146,6 @@ def test_dam_break_2d_bounded(dam_2d):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LEFT_WALL_FILM)
 def test_dam_break_2d_inside(dam_2d):
     stability.inside(dam_2d)
 
@@ -184,7 +171,6 @@ def test_dam_break_2d_fine_bounded(dam_2d_fine):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=LEFT_WALL_FILM)
 def test_dam_break_2d_fine_inside(dam_2d_fine):
     stability.inside(dam_2d_fine[0])
 

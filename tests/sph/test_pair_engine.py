@@ -150,7 +150,8 @@ def test_generated_pass_sums_each_output_once(tmp_path):
 
 
 def test_wall_particle_extrapolation_equals_the_shepard_sums(tmp_path):
-    """Adami et al. 2012 eq. 22-23, 27 over all fluid particles within the support of each wall particle."""
+    """Adami et al. 2012 eq. 22-23, 27 over all fluid particles within the support of each wall particle,
+    the pressure taken at the background (0 here) where the sum is below it: a wall does not pull."""
     sim, state = _scene(tmp_path, "wendland_c2")
     ctx = state.sph
     fl, f, b = ctx.fl, state.fluid, ctx.boundary.ensure(state)
@@ -161,6 +162,8 @@ def test_wall_particle_extrapolation_equals_the_shepard_sums(tmp_path):
     wet = sw > 0
     assert wet.sum() > 100 and (~wet).sum() > 0
     p = (Wab @ f["pressure"] + np.sum(Wab * f["density"][None, :] * (d @ fl.gravity), axis=1))[wet] / sw[wet]
+    assert (p < 0).sum() > 10            # the scene's random densities put walls in tension
+    p = np.maximum(p, 0.0)
     assert np.abs(b["pressure"][wet] - p).max() < 1e-11 * np.abs(p).max()
     assert np.all(b["pressure"][~wet] == 0.0) and np.all(b["density"][~wet] == fl.rho0)
     vt = 2 * b["velocity"][wet] - (Wab @ f["velocity"])[wet] / sw[wet, None]
