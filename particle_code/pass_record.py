@@ -15,9 +15,16 @@ them back in the same order; what follows from a choice (distances, normals,
 weights) is still computed from the pass's own positions.
 
 The record is not part of the rolled-back state (``Simulation._shared``): it is
-what survives the roll-back.  Outside implicit coupling nothing is kept.
+what survives the roll-back.  Outside implicit coupling nothing is kept.  Per-particle
+choices are kept with the particles' rows at the start of the pass (``ROWS``, followed
+through the neighbour sort's reorderings: ``fields.ParticleSet.follow_rows``), so that a
+repeated pass whose sort came out in another order still gives each particle its own.
 """
 from __future__ import annotations
+
+import numpy as np
+
+ROWS = "pass record"   # the rows every particle set follows from the start of a pass
 
 
 class PassRecord:
@@ -54,3 +61,16 @@ class PassRecord:
             return None
         self.cursor[name] = k + 1
         return kept[k]
+
+
+def kept_rows(pset, origin_then):
+    """The rows of the first pass's per-particle records (kept with ``pset.origins[ROWS]`` as
+    ``origin_then``) that the particles of ``pset`` hold now; None when the particles are not the
+    same ones (removed, or moved to another rank)."""
+    now = pset.origins.get(ROWS)
+    if now is None or origin_then is None or len(now) != len(origin_then):
+        return None
+    where = np.full(max(now.max(initial=-1), origin_then.max(initial=-1)) + 1, -1, dtype=np.int64)
+    where[origin_then] = np.arange(len(origin_then))
+    rows = where[now]
+    return None if (rows < 0).any() else rows

@@ -283,7 +283,11 @@ class Simulation:
     def begin_pass(self, repeat: bool) -> None:
         """A pass over an implicit coupling step starts, the first or a ``repeat`` (after
         ``restore_state``): the repeats take the first pass's discrete choices (``pass_record``)."""
+        from .pass_record import ROWS
+
         self.state.pass_record.begin(repeat)
+        for pset in self.state.particle_sets():
+            pset.follow_rows(ROWS)
 
     def restore_state(self, saved) -> None:
         """Roll back to ``saved`` (from ``save_state``); the same objects hold the saved values."""

@@ -27,6 +27,7 @@ import warnings
 import numpy as np
 from numba import njit, prange
 
+from ..pass_record import ROWS, kept_rows
 from ..walls.geometry import face_groups, smoothing_group_normals
 from ..walls.query.bins import build_wall_bins, refresh_wall_bins
 from ..walls.query.candidates import WallCandidateList
@@ -316,9 +317,10 @@ def locate_sheets(state, cutoff: float, skin: float, crease_angle: float, curvat
     x = f["position"]
     dist, normal, wvel, kap = _views(f, dim)
     kept = state.pass_record.replay("wall sheets")
-    if kept is not None and kept[0].shape[0] == f.count:
-        # a repeated pass of an implicit coupling step: the first pass's cells (``pass_record``)
-        wc.count[:], wc.cell[:] = kept
+    rows = None if kept is None else kept_rows(f, kept[0])
+    if rows is not None:
+        # a repeated pass of an implicit coupling step: each particle's cells of the first pass
+        wc.count[:], wc.cell[:] = kept[1][rows], kept[2][rows]
         refit_sheets(x, mesh.vertices, mesh.cells, mesh.cell_edges, mesh.cell_normal, mesh.edge_normal,
                      mesh.vertex_normal, mesh.vertex_velocity, wc.count, wc.cell, dist, normal, wc.bary, wvel)
     else:
@@ -337,7 +339,8 @@ def locate_sheets(state, cutoff: float, skin: float, crease_angle: float, curvat
                     list_start, list_cells, cutoff, math.cos(crease_angle), 1e-9 * cutoff,
                     hits.distance, hits.normal, hits.wall_point, hits.cell, hits.wall_velocity,
                     dist, normal, wc.cell, wc.bary, wvel, wc.count)
-        state.pass_record.keep("wall sheets", (wc.count.copy(), wc.cell.copy()))
+        if state.pass_record.recording and ROWS in f.origins:
+            state.pass_record.keep("wall sheets", (f.origins[ROWS].copy(), wc.count.copy(), wc.cell.copy()))
     if wc.corner_key is not mesh.vertices:      # move_to replaces the vertex array
         wc.corner_normal = corner_normals(mesh)
         wc.corner_key = mesh.vertices

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from particle_code.pass_record import ROWS
 from particle_code.sph.wall_sheets import locate_sheets
 from particle_code.walls import shapes
 from tests.sph.wall_cases import sheet_state
@@ -49,10 +50,16 @@ def _tank(facets=24, radius=0.25, height=0.35, rows=7):
     return WallMesh(v, cells)
 
 
-def _sheets(x, mesh, record=None):
+def _sheets(x, mesh, record=None, order=None):
+    """(count, cell, distance, wall velocity) of the sheets of particles ``x``; with a ``record``
+    (``pass_record.PassRecord``), a pass of an implicit step, the particles reordered by ``order``
+    after its start (as the neighbour sort does)."""
     st = sheet_state(np.asarray(x, dtype=np.float64), mesh, H, DP, "wendland_c2")
     if record is not None:
         st.pass_record = record
+        st.fluid.follow_rows(ROWS)      # what Simulation.begin_pass does
+        if order is not None:
+            st.fluid.permute(order)
     wc = locate_sheets(st, CUTOFF, 0.25 * CUTOFF, CREASE, False, 0.45)
     dist = st.fluid["wall_distance"].reshape(len(x), -1).copy()
     wvel = st.fluid["wall_velocity"].reshape(len(x), -1, 3).copy()
@@ -98,7 +105,9 @@ def test_a_repeated_pass_keeps_the_first_pass_cells():
     record.begin(repeat=False)
     c1, cell1, _, _ = _sheets(first, mesh, record)
     record.begin(repeat=True)
-    c2, cell2, d2, v2 = _sheets(moved, mesh, record)
+    # the repeated pass's neighbour sort came out in another order: each particle keeps its own cells
+    order = rng.permutation(len(moved))
+    c2, cell2, d2, v2 = (a[np.argsort(order)] for a in _sheets(moved, mesh, record, order))
     fc, fcell, fd, fv = _sheets(moved, mesh)            # the fresh search at the moved positions
 
     assert np.array_equal(c2, c1) and np.array_equal(cell2, cell1)
