@@ -16,10 +16,18 @@ squeezed_       sphere R = 0.1 m squeezed and released at     largest |V_fluid /
 sphere          2 Hz, wall weights + curvature; R/dp 6-10    squeezed and at the end (1 %)
 sloshing        2D tank L = 0.2 m, the four kernels above;  |T1 / T1_linear - 1| of the free first
                 L/dp = 20, 30, 40                           mode (2 %)
+sloshing_       3D cylinder R = 0.1 m of triangle patches,   the same for the m = 1 mode (2 %)
+cylinder        wall weights with and without curvature;
+                R/dp = 8, 10, 12
+spheric         SPHERIC Test 2 (MARIN), WCSPH with wall      larger of H2, H4 RMS over 0-2 s / 0.55 m
+                weights; dp = 0.055, 0.05, 0.04 m           (0.05 m: VALIDATION.md)
 ==============  ==========================================  =========================================
 
-The channels are 16 dp long (periodic) with 4 dp thick plates at every resolution.  Runs below
-``sph.pairs.SERIAL_BELOW`` particles use one numba thread, as in production.
+The channels are 16 dp long (periodic) with 4 dp thick plates at every resolution.  No spacing
+divides the SPHERIC column's 1.228 x 1 x 0.55 m: its lattice fills it short by less than a spacing
+along each axis (the case check warns): 2.5 %, 2.3 % and 7.6 % of the water at dp = 0.055, 0.05 and
+0.04 m (the height 0.52 m instead of 0.55 at 0.04 m, as in ``scripts/spheric_dam_break.py``'s
+runs).  Runs below ``sph.pairs.SERIAL_BELOW`` particles use one numba thread, as in production.
 """
 from __future__ import annotations
 
@@ -135,6 +143,37 @@ def sloshing(method: str, res: str) -> dict:
     return {**out, "error": abs(period / analytic.sloshing_period(SLOSH_L, SLOSH_DEPTH) - 1), "period_s": period}
 
 
+CYLINDER_SLOSH_R = 0.1
+SLOSH_CYLINDER_METHODS = {"wall weights + curvature": [], "wall weights, flat tables": ["effects.wall_weight.curvature=false"]}
+
+
+def sloshing_cylinder(method: str, res: str) -> dict:
+    """The first (m = 1) mode's period in the upright cylinder, from the two gauges' difference (the test's)."""
+    dp = CYLINDER_SLOSH_R / int(res.split("/")[1])
+    sim, (t, rec), out = run_case(harness.CASES / "sph_sloshing_cylinder.toml",
+                                  SLOSH_CYLINDER_METHODS[method] + [f"fluid.spacing={dp}"], ["eta_east", "eta_west"])
+    free = t > 0.3                          # the half cycle of excitation ends at 0.24 s
+    period, crossings = harness.zero_crossing_period(t[free], rec["eta_east"][free] - rec["eta_west"][free])
+    ref = analytic.cylinder_sloshing_period(CYLINDER_SLOSH_R, 0.1)
+    return {**out, "error": abs(period / ref - 1), "period_s": period, "crossings": crossings}
+
+
+SPHERIC_COLUMN = 0.55      # m: the water column's height, the scale of the gauges' errors
+
+
+def spheric_dam_break(method: str, res: str) -> dict:
+    """SPHERIC Test 2 to 2 s against the MARIN measurement (``scene.spheric``: H2, H4 RMS, P1's peak)."""
+    from scene import spheric
+    from scripts import spheric_dam_break as study
+
+    dp = float(res.split("=")[1])
+    sim, (t, rec), out = run_case(harness.CASES / "spheric_dam_break.toml", study.overrides(dp, 2.0),
+                                  ["P1", "H2", "H4"], every=1e-3)
+    errs = spheric.errors({"time": t, **rec})
+    return {**out, "error": max(errs["H2_rms_m"], errs["H4_rms_m"]) / SPHERIC_COLUMN,
+            **{k: errs[k] for k in ("H2_rms_m", "H4_rms_m", "P1_peak_time_error_s", "P1_peak_relative_error")}}
+
+
 CHANNEL_LADDER = [(f"L/{n}", CHANNEL_L / n) for n in (20, 30, 40, 60)]
 STUDIES = [
     Study("poiseuille", "Poiseuille flow (plane channel, start-up)",
@@ -156,4 +195,12 @@ STUDIES = [
     Study("sloshing", "Rectangular sloshing (2D, L = 0.2 m, depth 0.1 m)",
           "|T1 / T1_linear - 1| of the free first mode after one cycle of excitation", 0.02, list(KERNELS),
           [(f"L/{n}", SLOSH_L / n) for n in (20, 30, 40)], sloshing),
+    Study("sloshing_cylinder", "Cylindrical sloshing (3D, R = 0.1 m, depth 0.1 m, triangle patches)",
+          "|T1 / T1_linear - 1| of the free m = 1 mode after half a cycle of excitation", 0.02,
+          list(SLOSH_CYLINDER_METHODS), [(f"R/{n}", CYLINDER_SLOSH_R / n) for n in (8, 10, 12)], sloshing_cylinder,
+          quick=["R/8"]),
+    Study("spheric", "SPHERIC Test 2 dam break on a box (3D, MARIN experiment, 0-2 s)",
+          "the larger water-height RMS error of gauges H2, H4 over 0-2 s / column height 0.55 m", 0.05 / SPHERIC_COLUMN,
+          ["WCSPH wall weights"], [(f"dp={dp}", dp) for dp in (0.055, 0.05, 0.04)], spheric_dam_break,
+          quick=["dp=0.055"]),
 ]
