@@ -9,8 +9,9 @@ body force at the wall (Adami, Hu & Adams 2012, JCP 231:7057, eq. 27)::
     rho_w = rho0 (1 + (p_w - p_b)/B)^(1/7)                          (inverse Tait; rho0 with projection)
     v~_w = 2 v_w - sum_f v_f W_wf / sum_f W_wf                       (no slip, eq. 22-23)
 
-The wall pressure is held at the background p_b where the sum falls below it: a wall pushes and
-never pulls.  Extrapolated from a film in tension (p < 0 where a thin layer drains down a wall)
+With Tait's equation (WCSPH) the wall pressure is held at the background p_b where the sum falls
+below it: a wall pushes and never pulls (the projection has its own rule: a wall particle that would
+pull on the liquid is dry, ``projection``).  Extrapolated from a film in tension (p < 0 where a thin layer drains down a wall)
 it came out negative and drew fluid particles through the wall rows (measured: the 2D dam
 break's film on the left wall, one particle past the first row from 0.49 s at dp = 0.01 m, two
 from 0.17 s at 0.005 m; none with the clamp, ``tests/hard_cases/test_sph_violent.py``).
@@ -81,12 +82,15 @@ def velocity_sum_pair(i, j, dx, dy, dz, r2, r, W, F, a):
 
 @njit(cache=True, fastmath=True)
 def extrapolated_state(sw, sp, sv, vw, rho0, B, background, pw, rhow, vt):
-    """Adami et al. 2012 eq. 22-23, 27 from the Shepard sums: wall pressure pw (at least the background),
-    density rhow, no-slip velocity vt."""
+    """Adami et al. 2012 eq. 22-23, 27 from the Shepard sums: wall pressure pw (at least the background
+    with Tait's B > 0), density rhow, no-slip velocity vt."""
     n, dim = vw.shape
     for i in range(n):
         if sw[i] > 0.0:
-            p = max(sp[i] / sw[i], background)
+            p = sp[i] / sw[i]
+            if B > 0.0:
+                # WCSPH: a wall pushes, never pulls (the projection keeps its own dry walls)
+                p = max(p, background)
             pw[i] = p
             # B is NaN without Tait's equation (projection): the walls keep rho0
             rhow[i] = rho0 * max(1.0 + (p - background) / B, 1e-6) ** (1.0 / 7.0) if B > 0.0 else rho0

@@ -161,11 +161,12 @@ def test_isph_dam_break_stays_in_the_tank_at_a_coarse_spacing():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured since the projection's step has its surface-wave limit (a different step sequence from the "
-    "start): 1 particle outside by 2 s (1-2 from 0.5565 s to 1 s in the pressure-noise study's run of the "
-    "same case), where the run before kept all 1800 inside in 2276 steps: the projection's particle walls hold "
-    "dp = 0.01 m only just (at 0.02 m 1-24 leak with every term, the test above) -- a dry wall behind liquid "
-    "in tension takes no pressure"))
+    "measured since the projection's step has its surface-wave limit (another step sequence from the start): "
+    "1 particle outside by 2 s, where the run before kept all 1800 inside in 2276 steps.  The projection's "
+    "particle walls hold dp = 0.01 m only just (at 0.02 m 1-24 leak with every term, the test above: a dry wall "
+    "behind liquid in tension takes no pressure), and whether one particle gets through is sensitive to the "
+    "run's round-off: the test above to 0.55 s passes under scripts/test and lets one through from about "
+    "0.55 s with other thread settings"))
 def test_isph_dam_break_stays_in_the_tank_to_2_s():
     sim, outside = dam_break("mixed", 0.01, 2.0)
     assert np.isfinite(sim.state.fluid["position"]).all()
