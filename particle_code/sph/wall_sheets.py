@@ -31,20 +31,11 @@ from ..pass_record import ROWS, kept_rows
 from ..walls.geometry import face_groups, smoothing_group_normals
 from ..walls.query.bins import build_wall_bins, refresh_wall_bins
 from ..walls.query.candidates import WallCandidateList
-from ..walls.query.cells import closest_point_on_cell, feature_of, feature_pseudonormal
+from ..walls.query.cells import closest_point_on_cell, feature_of, feature_pseudonormal, point_velocity
 from ..walls.query.nearest import nearest_wall, query_rows
 from .neighbour_search import context
 
 MAX_SHEETS = 3   # a box corner in 3D has three walls
-
-
-@njit(cache=True, inline="always")
-def point_velocity(bary, c, cells, vertex_velocity, d):
-    """Component d (m/s) of the velocity of cell c's point with barycentric coordinates ``bary``."""
-    vel = 0.0
-    for a in range(cells.shape[1]):
-        vel += bary[a] * vertex_velocity[cells[c, a], d]
-    return vel
 
 
 @njit(cache=True, parallel=True)

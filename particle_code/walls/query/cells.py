@@ -55,3 +55,12 @@ def feature_pseudonormal(kind, index, cell_normal, edge_normal, vertex_normal):
         return n[0], n[1], n[2]
     return n[0], n[1], 0.0
 
+
+@njit(cache=True, inline="always")
+def point_velocity(bary, c, cells, vertex_velocity, d):
+    """Component d (m/s) of the velocity of cell c's point with barycentric coordinates ``bary``
+    (the interpolation of its vertex velocities)."""
+    vel = 0.0
+    for a in range(cells.shape[1]):
+        vel += bary[a] * vertex_velocity[cells[c, a], d]
+    return vel

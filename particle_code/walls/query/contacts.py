@@ -25,7 +25,7 @@ from numba import njit, prange
 from ..mesh import WallMesh
 from .bins import WallBins, check_bins
 from .candidates import WallCandidates, _outside_bounding_sphere, cells_near_all, checked_points
-from .cells import closest_point_on_cell, feature_of, feature_pseudonormal
+from .cells import closest_point_on_cell, feature_of, feature_pseudonormal, point_velocity
 
 
 class SphereContacts(NamedTuple):
@@ -225,10 +225,7 @@ def _gather_contacts(spheres, offsets, count, start, f, e, vertices, cells, vert
             qx, qy, qz, u, v, w, code = closest_point_on_cell(f[j, _QX], f[j, _QY], f[j, _QZ], c, vertices,
                                                               cells, dim)
             for d in range(dim):
-                vel = u * vertex_velocity[cells[c, 0], d] + v * vertex_velocity[cells[c, 1], d]
-                if dim == 3:
-                    vel += w * vertex_velocity[cells[c, 2], d]
-                o_vel[o, d] = vel
+                o_vel[o, d] = point_velocity((u, v, w), c, cells, vertex_velocity, d)
 
 
 def _contacts(spheres, c, r, rows, list_start, list_cells, offsets, mesh, bins, coplanar_tol):

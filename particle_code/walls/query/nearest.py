@@ -18,7 +18,7 @@ from numba import njit, prange
 from ..mesh import WallMesh
 from .bins import WallBins, bin_of, check_bins
 from .candidates import WallCandidates
-from .cells import closest_point_on_cell, feature_of, feature_pseudonormal
+from .cells import closest_point_on_cell, feature_of, feature_pseudonormal, point_velocity
 
 class WallHits(NamedTuple):
     """Result of ``nearest_wall`` (N particles)."""
@@ -109,10 +109,7 @@ def nearest_wall_kernel(pos, vertices, cells, cell_edges, cell_normal, edge_norm
             wall_point[i, 2] = bqz
             normal[i, 2] = sign * dz / r if r > 0.0 else nz
         for d in range(dim):
-            vel = bu * vertex_velocity[cells[bc, 0], d] + bv * vertex_velocity[cells[bc, 1], d]
-            if dim == 3:
-                vel += bw * vertex_velocity[cells[bc, 2], d]
-            wall_velocity[i, d] = vel
+            wall_velocity[i, d] = point_velocity((bu, bv, bw), bc, cells, vertex_velocity, d)
 
 
 @njit(cache=True, parallel=True)
