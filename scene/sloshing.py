@@ -85,6 +85,32 @@ def first_mode_resonant(t: np.ndarray, amplitude: float, radius: float, depth: f
     return -(amplitude / g) * (radius * np.sin(wt) - radius / (xi ** 2 - 1) * (np.sin(wt) + wt * np.cos(wt)))
 
 
+def gauge_response(t: np.ndarray, difference: np.ndarray, amplitude: float, period: float, radius: float,
+                   depth: float, r: float, periods: int, n_modes: int = 3, g: float = G) -> dict:
+    """A run's linear response against the modal solution: ``difference`` (m) is the elevation of a
+    gauge at +r minus the one at -r on the excitation axis, sampled at ``t`` (s) from the start of
+    a(t) = amplitude sin(2 pi t / period).  Returns the envelope ratio (largest |difference| over
+    the modal solution's, 3 modes) in each excitation period 2 .. ``periods`` (the first is too
+    small to read) and the phase lag (in periods, positive: the run lags) of the largest normalised
+    correlation of the two after the first period."""
+    difference = difference - difference[0]      # the fill's own level difference at the start
+    theory = 2 * wall_elevation(t, amplitude * np.sin(2 * np.pi * t / period), radius, depth, r=r,
+                                n_modes=n_modes, g=g)
+    envelope = []
+    for k in range(1, periods):
+        within = (t >= k * period) & (t < (k + 1) * period)
+        envelope.append(float(np.abs(difference[within]).max() / np.abs(theory[within]).max()))
+    dt = np.median(np.diff(t))
+    reach = int(0.5 * period / dt)
+    # the same samples of the modal solution for every lag: after the first period, a half period
+    # short of the record's end so that every shifted window lies inside the record
+    window = np.arange(max(int(np.searchsorted(t, period)), reach), len(t) - reach)
+    lags = np.arange(-reach, reach + 1)
+    # normalised by the shifted record's norm: a growing response would favour the later samples
+    corr = [np.dot(difference[window + k], theory[window]) / np.linalg.norm(difference[window + k]) for k in lags]
+    return {"envelope": envelope, "phase_periods": float(lags[int(np.argmax(corr))] * dt / period)}
+
+
 def housner_wave_height(radius: float, spectral_acceleration: float, g: float = G) -> float:
     """Design sloshing wave height eta_max = 0.837 R S_a / g (m) (Housner 1963; API 650 E.7.2)."""
     return 0.837 * radius * spectral_acceleration / g

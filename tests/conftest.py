@@ -36,14 +36,19 @@ def run_case(case: Path | str, out: Path, *options: str, timeout: float = 300) -
                        timeout=timeout)
 
 
-def assert_same_histories(run_a: Path, run_b: Path, names, rel: float = 1e-9) -> None:
-    """The ``timeseries.h5`` datasets ``names`` of two runs agree to ``rel`` of their range (printed)."""
+def assert_same_histories(run_a: Path, run_b: Path, names, rel: float = 1e-9, prefix: bool = False) -> None:
+    """The ``timeseries.h5`` datasets ``names`` of two runs agree to ``rel`` of their range (printed);
+    with ``prefix`` the shorter run's samples against the same first samples of the longer one."""
     import h5py
     import numpy as np
 
     with h5py.File(run_a / "timeseries.h5") as one, h5py.File(run_b / "timeseries.h5") as two:
         for name in names:
             a, b = one[name][()], two[name][()]
+            if prefix:
+                n = min(len(a), len(b))
+                assert n > 1, name
+                a, b = a[:n], b[:n]
             assert a.shape == b.shape, name
             scale = max(np.abs(a).max(), 1e-300)
             print(f"{name}: max |1 rank - 2 ranks| = {np.abs(a - b).max():.3g} of {scale:.3g}")

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from scene.effects import Effect, register
-from scene.schema import Float
+from scene.schema import Float, FloatOrName
 
 from .neighbour_search import context
 
@@ -26,13 +26,16 @@ from .neighbour_search import context
 # Serial on purpose: a few flops per particle cost less than waking the thread
 # pool (measured ~1 ms a call on the shared machine, more than 1e5 particles take).
 @njit(cache=True, fastmath=True)
-def tait_pressure(rho, drho, dt, rho0, B, background, p):
-    """p[a] = B (((rho_a + dt drho_a)/rho0)^7 - 1) + background  (Pa)."""
+def tait_pressure(rho, drho, dt, rho0, B, background, clipped, floor, p):
+    """p[a] = B (((rho_a + dt drho_a)/rho0)^7 - 1) + background (Pa), with ``clipped`` not below
+    ``floor`` (Pa)."""
     inv = 1.0 / rho0
     for i in range(rho.shape[0]):
         s = (rho[i] + dt * drho[i]) * inv
         s2 = s * s
         p[i] = B * (s2 * s2 * s2 * s - 1.0) + background
+        if clipped and p[i] < floor:
+            p[i] = floor
     return p
 
 
@@ -56,13 +59,19 @@ class TaitEOS(Effect):
     phase = "pressure"
     needs = ("fluid",)
     parameters = {"background_pressure": Float(default=0.0, min=0.0, unit="Pa",
-                                               doc="constant added to p (a uniform p has no force)")}
+                                               doc="constant added to p (a uniform p has no force)"),
+                  "minimum_pressure": FloatOrName(default="none", names=("none",), unit="Pa",
+                                                  doc="lowest pressure the liquid takes (a tension cut-off; "
+                                                      "0 with no background: no tension); none: Tait's -B")}
     fields = {"fluid": {"pressure": 1, "density": 1, "density_rate": 1}}
 
     def run(self, state, t, dt):
         fl = context(state).fl
         f = state.fluid
-        tait_pressure(f["density"], f["density_rate"], dt, fl.rho0, fl.B, fl.background_pressure, f["pressure"])
+        floor = self.params["minimum_pressure"]
+        clipped = floor != "none"
+        tait_pressure(f["density"], f["density_rate"], dt, fl.rho0, fl.B, fl.background_pressure, clipped,
+                      float(floor) if clipped else 0.0, f["pressure"])
 
     def max_time_step(self, state):
         fl = context(state).fl

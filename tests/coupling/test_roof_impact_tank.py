@@ -49,8 +49,9 @@ def _summary(folder):
 def test_period_is_computed_from_the_fill(short_runs):
     s = _summary(short_runs["elastic"])
     assert s["excitation"]["period_from"] == "sloshing_1"
-    assert s["excitation"]["period_s"] == pytest.approx(sloshing.first_period(0.5, 0.8), rel=1e-12)
-    assert s["excitation"]["period_s"] == pytest.approx(1.0483, abs=1e-4)
+    # the coarse default case is filled to 0.75 m (12 of its spacings)
+    assert s["excitation"]["period_s"] == pytest.approx(sloshing.first_period(0.5, 0.75), rel=1e-12)
+    assert s["excitation"]["period_s"] == pytest.approx(1.0496, abs=1e-4)
 
 
 def test_interface_force_is_base_shear_plus_structure_inertia(short_runs):
@@ -137,26 +138,14 @@ def linear_runs(tmp_path_factory):
 
 def linear_response_errors(folder, case) -> dict:
     """Envelope ratio per excitation period (2 to 4) and phase lag (in periods) of the gauge
-    difference eta_east - eta_west against the modal solution (3 modes, at the gauges' radius)."""
+    difference eta_east - eta_west against the modal solution (``sloshing.gauge_response``)."""
     exc = case["effects"]["base_excitation"]
-    T = exc["period"]
     with h5py.File(folder / "timeseries.h5") as f:
         t = f["time"][()]
         diff = f["eta_east"][()] - f["eta_west"][()]
     on = t >= exc["start"]
-    t, diff = t[on] - exc["start"], diff[on]
-    diff = diff - diff[0]  # the fill's own level difference at the start
-    a = exc["amplitude"][0] * np.sin(2 * np.pi * t / T)
-    theory = 2 * sloshing.wall_elevation(t, a, RADIUS, FILL, r=GAUGE_R, n_modes=3)
-    envelope = []
-    for k in (1, 2, 3):
-        period = (t >= k * T) & (t < (k + 1) * T)
-        envelope.append(np.abs(diff[period]).max() / np.abs(theory[period]).max())
-    dt = np.median(np.diff(t))
-    lags = np.arange(-int(0.5 * T / dt), int(0.5 * T / dt) + 1)
-    late = t >= T
-    corr = [np.dot(np.roll(diff, -k)[late], theory[late]) for k in lags]
-    return {"envelope": envelope, "phase_periods": float(lags[int(np.argmax(corr))] * dt / T)}
+    return sloshing.gauge_response(t[on] - exc["start"], diff[on], exc["amplitude"][0], exc["period"], RADIUS,
+                                   FILL, GAUGE_R, periods=4)
 
 
 @pytest.mark.slow

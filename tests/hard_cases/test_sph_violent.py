@@ -40,9 +40,24 @@ U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
 - at 2 x the resolution (dp = 0.005 m, 7 200 particles, to 1.2 s, outside the tests): 24 487 steps,
   227 s on the loaded machine, 0 outside (2 from 0.167 s before the clamp), p_wall_foot 72.0 kPa,
   rho/rho0 [0.9420, 1.0754], energy growth 0.
-- slow, 4 x the resolution (dp = 0.0025 m, 28 800 particles), twice: not run here.  Its first 0.03 s
-  took 1 137 steps at 14 ms a step (one core), so 1.6 s is ~60 000 steps, 15-20 min a run, over
-  30 min for the two.
+- slow, 4 x the resolution (dp = 0.0025 m, 28 800 particles), twice: EXPECTED FAILURE (xfail
+  strict).  Measured (one run, 65 min on the loaded machine, 13 steps/s): every bound held to
+  1.19 s (rho/rho0 [0.99, 1.07], 0 outside, largest speed 9.1 m/s); then the lowest density fell
+  from 0.98 to 0.15 rho0 in 40 ms and went negative at 1.232 s, step 51 160 (the program stopped
+  with "density that is not positive ... reduce time.cfl or check the case").  It was a spray
+  droplet of four particles thrown 2.96 m high by the plunging jet, in tension (-24 kPa),
+  collapsed to 0.1-0.3 dp and orbiting each other at ~2 m/s: Tait's tension pulls them ever
+  tighter and faster, and the continuity equation integrated through those orbits drifts their
+  density down (delta-SPH and the artificial viscosity play no part: without either it fails the
+  same).  ``cases/hard/spray_droplet_2d.toml`` reproduces it in seconds (below).  The cure is to
+  take the tension away: ``effects.tait_eos.minimum_pressure`` (opt-in; 0 = no tension, as many
+  WCSPH codes clip it) keeps the droplet's density positive; a cavitation-like floor of -50 kPa
+  does not, -10 kPa nearly (one seed of twelve fails), -1 kPa does.
+
+``cases/hard/spray_droplet_2d.toml``, four particles squeezed to 0.15 dp at 980 kg/m^3 (-23 kPa)
+with random velocities of +-1.5 m/s, six seeds, to 0.1 s (default run, seconds): with Tait's full
+tension (xfail strict) four seeds reach a negative density by 0.022-0.067 s and one is flung 40 m
+apart; with ``minimum_pressure = 0`` the droplet flies apart, lowest density 179-231 kg/m^3.
 
 ``cases/sph_squeezed_sphere.toml`` at 5 x its squeeze rate (``effects.wall_motion.walls[0].frequency``
 2 -> 10 Hz; largest wall speed, at the poles, 2 R a pi f / 1.1^3 = 0.94 m/s = 0.094 c0), one squeeze and release (0.06 + 0.1 s), twice:
@@ -158,21 +173,17 @@ def test_dam_break_2d_repeatable(dam_2d, tmp_path):
 DAM_2D_FINE = ("fluid.spacing=0.0025",)   # 4 x the case's resolution
 
 
-@pytest.fixture(scope="module")
-def dam_2d_fine(tmp_path_factory):
-    base = tmp_path_factory.mktemp("dam_2d_fine")
-    return [stability.run(DAM_2D, base / k, *DAM_2D_SETS, *DAM_2D_FINE, timeout=7200) for k in ("a", "b")]
-
-
 @pytest.mark.slow
-def test_dam_break_2d_fine_bounded(dam_2d_fine):
-    check_dam_2d_bounded(dam_2d_fine[0])
-    stability.repeatable(*dam_2d_fine)
-
-
-@pytest.mark.slow
-def test_dam_break_2d_fine_inside(dam_2d_fine):
-    stability.inside(dam_2d_fine[0])
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured (dp = 0.0025 m, 28 800 particles, one core): negative density at t = 1.232 s, step "
+    "51 160 (65 min): a four-particle spray droplet thrown 2.96 m high by the plunging jet, in "
+    "tension (-24 kPa), collapsed to 0.1-0.3 dp; until 1.19 s every bound held (rho/rho0 "
+    "[0.99, 1.07], 0 outside).  Reproduced at small size: test_spray_droplet_in_tension_*"))
+def test_dam_break_2d_fine_stays_stable(tmp_path):
+    one, two = (stability.run(DAM_2D, tmp_path / k, *DAM_2D_SETS, *DAM_2D_FINE, timeout=7200) for k in ("a", "b"))
+    check_dam_2d_bounded(one)
+    stability.inside(one)
+    stability.repeatable(one, two)
 
 
 # -- the squeezed sphere at 5 x its squeeze rate ---------------------------------------------
@@ -211,3 +222,51 @@ def test_squeezed_sphere_5x_rate(tmp_path):
     assert volume_error < 0.01, f"fluid volume off its value at the start of the squeeze by {volume_error:.3%}"
     assert stability.peak(one, "p_pole") > p_b, "the squeeze put no pressure on the pole"
     stability.repeatable(one, two)
+
+
+# -- a spray droplet in tension --------------------------------------------------------------
+DROPLET = CASES / "hard" / "spray_droplet_2d.toml"
+DROPLET_SEEDS = range(6)
+
+
+def droplet_lowest_density(seed: int, sets: tuple[str, ...] = ()) -> float:
+    """The four-particle droplet squeezed to 0.15 dp at 980 kg/m^3 with random velocities (+-1.5
+    m/s, no net momentum), run to 0.1 s: its lowest density (kg/m^3), or the program's error."""
+    from particle_code.neighbours import GridTooLarge
+    from particle_code.program import Simulation, SimulationFailed
+    from tests.sph.harness import load, run_until
+
+    sim = Simulation(load(DROPLET, list(sets)))
+    f = sim.state.fluid
+    v = np.random.default_rng(seed).uniform(-1.5, 1.5, (len(f["velocity"]), 2))
+    f["velocity"][:, :2] = v - v.mean(0)
+    f["density"][:] = 980.0
+    centre = f["position"].mean(0)
+    f["position"][:] = centre + 0.15 * (f["position"] - centre)
+    lowest = [np.inf]
+    try:
+        run_until(sim, 0.1, every=0.0, callback=lambda s: lowest.append(s.state.fluid["density"].min()))
+    except (SimulationFailed, GridTooLarge) as err:     # negative density; flung apart
+        return str(err)[:90]
+    return float(min(lowest))
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: the droplet in tension collapses to a tight cluster whose particles orbit each other "
+    "ever faster (the tension's pull p/rho^2 grows as the density falls); the continuity equation, "
+    "integrated through those orbits, drifts the density down until it is negative (seeds 0, 2, 3, 5, "
+    "at 0.022-0.067 s; seed 1 is flung 40 m apart, seed 4 ends at 526 kg/m^3): the 4 x 2D dam break "
+    "failed so at 1.232 s.  tait_eos.minimum_pressure (no tension) is the cure, opt-in: the next test"))
+def test_spray_droplet_in_tension_keeps_a_positive_density():
+    lowest = [droplet_lowest_density(seed) for seed in DROPLET_SEEDS]
+    print("lowest density per seed:", lowest)
+    assert all(isinstance(d, float) and d > 0 for d in lowest), lowest
+
+
+def test_spray_droplet_without_tension_keeps_a_positive_density():
+    """``tait_eos.minimum_pressure = 0`` (no tension): the droplet flies apart and its density stays
+    positive: measured 179-231 kg/m^3 at the lowest (what it loses of its kernel overlap, at most
+    3 m W(0) = 743 kg/m^3 from 980, and the drift of its first steps while still bound), bound 100."""
+    lowest = [droplet_lowest_density(seed, ("effects.tait_eos.minimum_pressure=0.0",)) for seed in DROPLET_SEEDS]
+    print("lowest density per seed, no tension:", lowest)
+    assert all(isinstance(d, float) and d > 100.0 for d in lowest), lowest

@@ -46,3 +46,19 @@ def test_elevation_inside_the_tank_scales_with_the_mode_shape():
 
 def test_housner_design_height():
     assert sloshing.housner_wave_height(10.0, 0.2 * 9.81) == pytest.approx(1.674)
+
+
+def test_gauge_response_reads_envelope_and_lag():
+    """The modal solution itself reads envelope 1 and no lag; scaled by 0.8, envelope 0.8; delayed by
+    a tenth of a period, a lag of +0.1 T (to the sampling step)."""
+    R, h, r, A = 0.5, 0.8, 0.45, 0.0981
+    T = sloshing.first_period(R, h)
+    t = np.arange(0.0, 4 * T, 1e-3)
+    exact = 2 * sloshing.wall_elevation(t, A * np.sin(2 * np.pi * t / T), R, h, r=r)
+    same = sloshing.gauge_response(t, exact, A, T, R, h, r, periods=4)
+    assert same["envelope"] == pytest.approx([1.0, 1.0, 1.0], abs=1e-12)
+    assert same["phase_periods"] == pytest.approx(0.0, abs=1e-3 / T)
+    assert sloshing.gauge_response(t, 0.8 * exact, A, T, R, h, r, periods=4)["envelope"] == pytest.approx([0.8] * 3)
+    late = np.interp(t - 0.1 * T, t, exact, left=0.0)
+    assert sloshing.gauge_response(t, late, A, T, R, h, r, periods=4)["phase_periods"] == pytest.approx(
+        0.1, abs=2e-3 / T)

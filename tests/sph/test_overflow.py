@@ -47,8 +47,10 @@ def test_overflow_books_every_particle_that_leaves(tmp_path):
     np.testing.assert_allclose(o["volume_m3"], o["count"] * DP * DP, rtol=1e-12)   # m = rho0 dp^2 in 2D
 
 
-def _sine_run(tmp_path):
-    out = tmp_path / "sine"
+@pytest.fixture(scope="module")
+def sine_run(tmp_path_factory):
+    """The below-the-rim run, once for the two tests that read it."""
+    out = tmp_path_factory.mktemp("overflow") / "sine"
     proc = run_case(CASE, out, *COARSE, "--set", "time.end=4.0", "--set", 'effects.base_excitation.kind="sine"',
                     "--set", f"effects.base_excitation.amplitude=[{SINE_A}, 0.0]",
                     "--set", f"effects.base_excitation.period={SINE_PERIOD}", timeout=600)
@@ -62,8 +64,8 @@ def _sine_run(tmp_path):
     return t, left - left[0], -(right - right[0]), theory
 
 
-def test_wave_height_below_the_rim_follows_linear_theory(tmp_path):
-    t, left, right, theory = _sine_run(tmp_path)
+def test_wave_height_below_the_rim_follows_linear_theory(sine_run):
+    t, left, right, theory = sine_run
     peak = np.abs(theory).max()
     for name, eta in (("left", left), ("right (sign turned)", right)):
         print(f"{name}: largest |eta| {np.abs(eta).max() * 1e3:.2f} mm, linear theory {peak * 1e3:.2f} mm")
@@ -74,8 +76,8 @@ def test_wave_height_below_the_rim_follows_linear_theory(tmp_path):
                                        "0.0138 m against 0.0156 m at the left wall): the free first mode the start "
                                        "excites decays in SPH (numerical damping, as in the cylinder's 10 gal run) "
                                        "and its beat with the forced response comes out shallower")
-def test_every_half_cycle_extreme_follows_linear_theory(tmp_path):
-    t, left, right, theory = _sine_run(tmp_path)
+def test_every_half_cycle_extreme_follows_linear_theory(sine_run):
+    t, left, right, theory = sine_run
     edges = np.arange(0.0, t[-1] + 1e-9, SINE_PERIOD / 2)
     for a, b in zip(edges[:-1], edges[1:]):
         m = (t >= a) & (t < b)
