@@ -93,12 +93,12 @@ def test_rerun_reads_every_result_from_the_cache(cheap):
 
 
 # Runs that fail, each with its diagnosis; the slow test asserts they still fail (and nothing else does),
-# so that a fix shows up.  The staggered coupling at 4 x the panel's coupling step is past its added-mass
-# limit (lam = 0.065 against ~0.015-0.03): the energy guard stops it with its message, which is the row
-# the study shows (the implicit scheme at the same step is a row of its own).  (The implicit coupling on
-# the coarse tank, dp = 0.05 m, did not converge at coupling step 7 until the repeated passes took the
-# first pass's wall sheets: particle_code.pass_record, tests/coupling/test_implicit.py.)
-KNOWN_FAILURES = {("coupled_panel", "staggered, 4 dt_c", "dp=0.04")}
+# so that a fix shows up.  None in the quick study.  (The full study's failures are rows of its table: the
+# staggered coupling at 4 x the panel's coupling step, lam = 0.065 past its limit, is stopped by the energy
+# guard at dp = 0.02 and 0.016 m, not at the quick dp = 0.04 m; the roof tank's implicit run at 2 dt_c
+# stalls at t = 1.51 s.  The implicit coupling on the coarse tank, dp = 0.05 m, did not converge at coupling
+# step 7 until the repeated passes took the first pass's wall sheets: particle_code.pass_record.)
+KNOWN_FAILURES = set()
 
 
 @pytest.mark.slow
