@@ -29,6 +29,7 @@ import json
 import platform
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -175,7 +176,7 @@ def plot(rows: list[dict], study: Study, path: Path) -> None:
     ax.axhline(study.target, color="k", lw=0.8, ls="--", label=f"target {study.target:g}")
     ax.set_title(study.title, fontsize=9)
     ax.set_xlabel("wall time (s)")
-    ax.set_ylabel(study.metric, fontsize=7)
+    ax.set_ylabel("\n".join(textwrap.wrap(study.metric, 55)), fontsize=7)   # long metrics: no cut-off
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
