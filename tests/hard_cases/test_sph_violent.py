@@ -49,10 +49,13 @@ U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
   collapsed to 0.1-0.3 dp and orbiting each other at ~2 m/s: Tait's tension pulls them ever
   tighter and faster, and the continuity equation integrated through those orbits drifts their
   density down (delta-SPH and the artificial viscosity play no part: without either it fails the
-  same).  ``cases/hard/spray_droplet_2d.toml`` reproduces it in seconds (below).  The cure is to
-  take the tension away: ``effects.tait_eos.minimum_pressure`` (opt-in; 0 = no tension, as many
-  WCSPH codes clip it) keeps the droplet's density positive; a cavitation-like floor of -50 kPa
-  does not, -10 kPa nearly (one seed of twelve fails), -1 kPa does.
+  same).  ``cases/hard/spray_droplet_2d.toml`` reproduces it in seconds (below).  Taking the
+  tension away, ``effects.tait_eos.minimum_pressure`` (opt-in; 0 = no tension, as many WCSPH codes
+  clip it), keeps that droplet's density positive (a cavitation-like floor of -50 kPa does not,
+  -10 kPa nearly: one seed of twelve fails, -1 kPa does), but is no cure for the dam break: the
+  same 4 x run with the floor at 0 (once, outside the tests, 82 min) fails later, negative density
+  at 1.512 s (step 64 000), with free-surface particles expanding to 0.24 rho0 untethered, 6
+  particles outside the walls and rho/rho0 up to 1.11.  Not solved.
 
 ``cases/hard/spray_droplet_2d.toml``, four particles squeezed to 0.15 dp at 980 kg/m^3 (-23 kPa)
 with random velocities of +-1.5 m/s, six seeds, to 0.1 s (default run, seconds): with Tait's full
@@ -256,7 +259,8 @@ def droplet_lowest_density(seed: int, sets: tuple[str, ...] = ()) -> float:
     "ever faster (the tension's pull p/rho^2 grows as the density falls); the continuity equation, "
     "integrated through those orbits, drifts the density down until it is negative (seeds 0, 2, 3, 5, "
     "at 0.022-0.067 s; seed 1 is flung 40 m apart, seed 4 ends at 526 kg/m^3): the 4 x 2D dam break "
-    "failed so at 1.232 s.  tait_eos.minimum_pressure (no tension) is the cure, opt-in: the next test"))
+    "failed so at 1.232 s.  tait_eos.minimum_pressure = 0 (no tension) saves the droplet (next test) "
+    "but not the 4 x dam break (negative density at 1.512 s)"))
 def test_spray_droplet_in_tension_keeps_a_positive_density():
     lowest = [droplet_lowest_density(seed) for seed in DROPLET_SEEDS]
     print("lowest density per seed:", lowest)
