@@ -75,12 +75,16 @@ def launch(case: Path, out: Path, sets: list[str]) -> tuple[int, float, float, s
     return proc.returncode, wall, usage.ru_maxrss / 1024, " ".join(said)[:600]
 
 
-def launched(case: Path, out: Path, sets: list[str]) -> tuple[dict, float, float]:
-    """(summary.json, wall time s, peak RSS MB) of a run that must end ok (else RuntimeError with its message)."""
+def launched(case: Path, out: Path, sets: list[str]) -> dict:
+    """The cost columns of a study row (particles, DOF, steps, wall time s, peak RSS MB) of a run that
+    must end ok (else RuntimeError with its message)."""
     code, wall, rss, said = launch(case, out, sets)
     if code != 0:
         raise RuntimeError(f"exit {code}: {said}")
-    return json.loads((out / "summary.json").read_text()), wall, rss
+    summary = json.loads((out / "summary.json").read_text())
+    return {"size": summary["particles"].get("fluid"), "size_kind": "particles",
+            "dof": summary.get("fem", {}).get("structure", {}).get("dof"), "steps": summary["steps"],
+            "wall_s": wall, "peak_rss_mb": rss}
 
 
 def static_displacement(path: Path, monitor: str, sets: list[str]) -> np.ndarray:
@@ -105,16 +109,14 @@ def coupled(name: str):
         sets = [f"fluid.spacing={dp}", "output.plots=false", "structure.snapshots=false"] + methods[method]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp)
-            summary, wall, rss = launched(path, out, sets)
+            cost = launched(path, out, sets)
             with h5py.File(out / "timeseries.h5") as f:
                 t = f["structure/time"][()]
                 u = f[f"structure/{monitor}_displacement"][()]
         late = u[t >= t[-1] * (1 - SETTLED)].mean(axis=0)
         ref = static_displacement(path, monitor, [f"fluid.spacing={dp}"])
-        fem = summary.get("fem", {}).get("structure", {})
-        return {"error": float(abs(late[axis] / ref[axis] - 1)), "size": summary["particles"].get("fluid"),
-                "size_kind": "particles", "dof": fem.get("dof"), "steps": summary["steps"], "wall_s": wall,
-                "peak_rss_mb": rss, "displacement_m": float(late[axis]), "static_m": float(ref[axis])}
+        return {"error": float(abs(late[axis] / ref[axis] - 1)), **cost, "displacement_m": float(late[axis]),
+                "static_m": float(ref[axis])}
     return run
 
 
@@ -137,17 +139,15 @@ def roof_tank_linear(method: str, res: str) -> dict:
              "structure.snapshots=false"] + ROOF_METHODS[method]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        summary, wall, rss = launched(ROOF_CASE, out, sets)
+        cost = launched(ROOF_CASE, out, sets)
         with h5py.File(out / "timeseries.h5") as f:
             t = f["time"][()]
             difference = f["eta_east"][()] - f["eta_west"][()]
     on = t >= exc["start"]
     read = sloshing.gauge_response(t[on] - exc["start"], difference[on], LINEAR_AMPLITUDE, exc["period"],
                                    ROOF_RADIUS, ROOF_FILL, GAUGE_R, periods=2)
-    fem = summary.get("fem", {}).get("structure", {})
-    return {"error": abs(read["envelope"][0] - 1), "size": summary["particles"].get("fluid"),
-            "size_kind": "particles", "dof": fem.get("dof"), "steps": summary["steps"], "wall_s": wall,
-            "peak_rss_mb": rss, "envelope_ratio": read["envelope"][0], "phase_lag_periods": read["phase_periods"]}
+    return {"error": abs(read["envelope"][0] - 1), **cost, "envelope_ratio": read["envelope"][0],
+            "phase_lag_periods": read["phase_periods"]}
 
 
 STUDIES = [
