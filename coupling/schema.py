@@ -5,10 +5,12 @@ exchanges interface forces and displacements every coupling step ``dt``: once
 (``sequential_staggered``, weak coupling) or until they agree (``implicit``,
 strong coupling with an accelerated fixed-point iteration; coupling/participant.py,
 coupling/acceleration.py).  Scheme, step and tolerances live here, in the case file
-(as preCICE keeps them in its one configuration file).
+(as preCICE keeps them in its one configuration file).  ``PART`` is the layer's
+entry in ``scene.parts`` (a part with a section and checks, not a program).
 """
 from __future__ import annotations
 
+from scene.parts import Part
 from scene.schema import CaseError, Choice, Float, Int, Section
 
 SECTIONS = {
@@ -76,3 +78,6 @@ def check_case(case: dict, file: str | None) -> None:
                         'the implicit scheme; set coupling.scheme = "implicit" or remove it')
     if case["coupling"]["dt"] > case["time"]["end"]:
         raise CaseError(file, "coupling.dt", f"{case['coupling']['dt']:g} s is longer than time.end")
+
+
+PART = Part(name="coupling", order=2, sections=SECTIONS, check_case=check_case)

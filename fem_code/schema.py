@@ -3,9 +3,11 @@ loads, monitored points, time integration and damping of the structural program.
 
 Cross-field checks (what a geometry kind needs, region names, damping given
 twice) are in ``check_case``; they raise ``CaseError`` naming the dotted key.
+``PART`` is the program's entry in ``scene.parts``.
 """
 from __future__ import annotations
 
+from scene.parts import Part
 from scene.schema import (Bool, CaseError, Choice, File, Float, Int, Section, SectionList,
                           Text, Vector)
 
@@ -213,3 +215,12 @@ def region_names(s: dict) -> list[str]:
         return ["base", "wall_foot", "wall_inner", "wall_outer", "wall_top", "base_top", "roof_bottom",
                 "roof_top", "wetted", "symmetry_x", "symmetry_y"]
     return []  # mesh_file: checked when the mesh is read
+
+
+def runs_structure(case: dict) -> bool:
+    """Whether the structural program has work: an elastic [structure] (a rigid one is the particles' walls)."""
+    return case.get("structure") is not None and case["structure"]["response"] == "elastic"
+
+
+PART = Part(name="fem", order=1, sections=SECTIONS, check_case=check_case, catalogue="fem_code.catalogue",
+            program="fem_code", has_work=runs_structure)

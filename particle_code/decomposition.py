@@ -2,7 +2,11 @@
 
 Rank r owns the fluid particles whose coordinate along the slab axis lies in
 [cut_{r-1}, cut_r) at the last partition (cuts at the quantiles of the initial
-positions, so every rank starts with the same number).  It also holds, as
+positions, so every rank starts with the same number).  Set-up: every rank streams
+the initial lattice a layer at a time (``sph.setup.region_chunks``), once for the
+slab axis and the cuts (``plan``, the same on every rank, no messages) and once to
+keep its own slab (``sph.setup.create_fluid`` with ``keep=owns``); no rank holds
+the whole fluid.  It also holds, as
 *ghosts*, copies of the other ranks' particles within a width W of its slab.
 Every effect runs unchanged on the local set (owned + ghosts); only the owned
 particles' rates are right, and only they count:
@@ -40,6 +44,7 @@ arrays.  DEM grains are not split (one rank).
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -124,21 +129,40 @@ class SlabDecomposition:
         self.recv_ids: list[np.ndarray] = []
 
     # -- set-up ------------------------------------------------------------
-    def partition(self, fluid: ParticleSet) -> ParticleSet:
-        """Split a full fluid set (the same on every rank) into this rank's local set."""
-        x = fluid["position"]
-        free = [k for k in range(fluid.dim) if self.period[k] == 0.0]
+    def plan(self, points: Callable[[], Iterable[np.ndarray]]) -> None:
+        """Choose the slab axis (the non-periodic one along which the fluid is longest) and the cuts (quantiles
+        of the coordinates along it) from the initial positions (m), which ``points()`` yields a chunk at a time
+        (called twice)."""
+        lo, hi, count = None, None, 0
+        for x in points():
+            if len(x):
+                lo = x.min(axis=0) if lo is None else np.minimum(lo, x.min(axis=0))
+                hi = x.max(axis=0) if hi is None else np.maximum(hi, x.max(axis=0))
+                count += len(x)
+        free = [k for k in range(len(self.period)) if self.period[k] == 0.0]
         if not free:
             raise DecompositionError("every axis is periodic; the slab decomposition needs one that is not")
-        extent = x.max(axis=0) - x.min(axis=0)
-        self.axis = max(free, key=lambda k: extent[k])
-        self.cuts = np.quantile(x[:, self.axis], np.arange(1, self.size) / self.size)
+        if count < self.size:
+            raise DecompositionError(f"{count} fluid particles are too few for {self.size} slabs")
+        self.axis = max(free, key=lambda k: hi[k] - lo[k])
+        span = (lo[self.axis], hi[self.axis])
+        hist = np.zeros(CUT_BINS)
+        for x in points():
+            hist += np.histogram(x[:, self.axis], bins=CUT_BINS, range=span)[0]
+        self.cuts = quantile_cuts(hist, *span, self.size)
         if np.any(np.diff(self.cuts) <= 0.0):
-            raise DecompositionError(f"{fluid.count} fluid particles are too few for {self.size} slabs")
-        fluid.add(PARTICLE_ID, 1, dtype=np.int64)[:] = np.arange(fluid.count)
-        fluid.add(GHOST, 1, dtype=np.int8)
-        fluid.add(PARTITION_POSITION, "dim")
-        return self._with_ghosts(fluid, [_rows(fluid, self.owner(x) == self.rank)])
+            raise DecompositionError(f"{count} fluid particles are too few for {self.size} slabs")
+
+    def owns(self, x: np.ndarray) -> np.ndarray:
+        """Which of the positions x (m) lie in this rank's slab."""
+        return self.owner(x) == self.rank
+
+    def partition(self, owned: ParticleSet) -> ParticleSet:
+        """This rank's local set: its ``owned`` particles (``PARTICLE_ID`` set: their index in the whole fluid)
+        and, as ghosts, the other ranks' particles near its slab (collective)."""
+        owned.add(GHOST, 1, dtype=np.int8)
+        owned.add(PARTITION_POSITION, "dim")
+        return self._with_ghosts(owned, [dict(owned.arrays)])
 
     def owner(self, x: np.ndarray) -> np.ndarray:
         return self.owner_of(x[:, self.axis])
@@ -259,9 +283,7 @@ class SlabDecomposition:
         hi = self.comm.allreduce(float(owned_coordinate.max()) if owned_coordinate.size else -np.inf, op=MPI.MAX)
         hist = np.histogram(owned_coordinate, bins=CUT_BINS, range=(lo, hi))[0].astype(np.float64)
         self.comm.Allreduce(MPI.IN_PLACE, hist, op=MPI.SUM)
-        edges = np.linspace(lo, hi, CUT_BINS + 1)
-        cumulative = np.concatenate([[0.0], np.cumsum(hist)]) / hist.sum()
-        cuts = np.interp(np.arange(1, self.size) / self.size, cumulative, edges)
+        cuts = quantile_cuts(hist, lo, hi, self.size)
         if np.all(np.diff(cuts) > 0.0):
             self.cuts = cuts
             self.recuts += 1
@@ -308,6 +330,13 @@ class SlabDecomposition:
         view.fluid = full
         view.sph = None  # the neighbour lists are this rank's, not the gathered set's
         return view
+
+
+def quantile_cuts(hist: np.ndarray, lo: float, hi: float, size: int) -> np.ndarray:
+    """The size - 1 cuts (m) that split the counts ``hist`` of CUT_BINS equal bins over [lo, hi] into equal
+    parts (linear within a bin)."""
+    cumulative = np.concatenate([[0.0], np.cumsum(hist)]) / hist.sum()
+    return np.interp(np.arange(1, size) / size, cumulative, np.linspace(lo, hi, len(hist) + 1))
 
 
 def _rows(pset: ParticleSet, mask: np.ndarray) -> dict:

@@ -18,7 +18,7 @@ import numpy as np
 
 from scene.case import load_case
 from scene.cli import mpi_world
-from scene.effects import compose
+from scene.effects import compose, one_rank_effects
 from scene.schema import CaseError
 from scene.records import ParticleSnapshots, Progress, TimeSeries, VERSION, h5_datasets, write_fragment
 
@@ -117,10 +117,13 @@ class Simulation:
         self.comm = comm
         self.state = state = ParticleState(case)
         state.interface = interface
+        split = None
+        if comm is not None and comm.size > 1 and (case.get("fluid") is not None or case.get("granular") is not None):
+            split = self._slabs(case, comm, state.fluid_constants)
         if case.get("fluid") is not None:
             from .sph.setup import create_fluid
 
-            state.fluid = create_fluid(case, state.fluid_constants)
+            state.fluid = create_fluid(case, state.fluid_constants, keep=None if split is None else split.owns)
         if case.get("granular") is not None:
             from .dem.setup import create_grains
 
@@ -142,19 +145,10 @@ class Simulation:
             if interface is not None:
                 interface.attach_walls(state.walls, case)
         self.step = compose(case, "particle")
-        if comm is not None and comm.size > 1 and state.particle_sets():
-            from .decomposition import DecompositionError, SlabDecomposition
-
-            if state.grains is not None:
-                raise DecompositionError("DEM grains run on one rank; run with --particle-ranks 1")
-            global_solves = [e.name for e in self.step.effects if e.one_rank]
-            if global_solves:
-                raise DecompositionError(f"effects {', '.join(global_solves)} solve one linear system over the whole "
-                                         "fluid and run on one rank; run with --particle-ranks 1")
-            state.decomposition = SlabDecomposition(comm, case, state.fluid_constants)
-            state.fluid = state.decomposition.partition(state.fluid)
-        # the effects' fields on this rank's part only (with several ranks): set-up holds the whole fluid's
-        # initial fields (position, velocity, mass, density, pressure) on every rank, not all its fields
+        if split is not None:
+            state.decomposition = split
+            state.fluid = split.partition(state.fluid)
+        # the effects' fields on this rank's part only (with several ranks)
         for kind, fields in self.step.fields().items():
             pset = state.particle_set(kind)
             if pset is not None:
@@ -172,6 +166,23 @@ class Simulation:
         self.watch = RunWatch(case, state)
         self.dt_last = 0.0
         self._check_fixed_time_step()
+
+    @staticmethod
+    def _slabs(case: dict, comm, fl):
+        """The fluid's split among the ranks of ``comm``, planned from the initial lattice (no rank builds the
+        whole fluid); refused for what runs on one rank."""
+        from .decomposition import DecompositionError, SlabDecomposition
+        from .sph.setup import lattice_chunks
+
+        if case.get("granular") is not None:
+            raise DecompositionError("DEM grains run on one rank; run with --particle-ranks 1")
+        global_solves = one_rank_effects(case)
+        if global_solves:
+            raise DecompositionError(f"effects {', '.join(global_solves)} solve one linear system over the whole "
+                                     "fluid and run on one rank; run with --particle-ranks 1")
+        split = SlabDecomposition(comm, case, fl)
+        split.plan(lambda: (pts for _, pts in lattice_chunks(case, fl)))
+        return split
 
     def _check_fixed_time_step(self) -> None:
         """A ``time.dt`` above the stability limit of the set-up state is bad input (exit 2), in a

@@ -3,10 +3,11 @@
 ``sph/schema.py`` declares ``[fluid]``, ``dem/schema.py`` declares ``[granular]``
 (and rigid bodies), ``walls/schema.py`` declares ``[[walls]]``; each family also
 declares the probe kinds it offers.  ``[[probes]]`` is one list whose ``kind``
-selects among them.
+selects among them.  ``PART`` is the program's entry in ``scene.parts``.
 """
 from __future__ import annotations
 
+from scene.parts import Part
 from scene.schema import CaseError, SectionList, Text
 
 from . import containment, probes, sizes, watch
@@ -70,3 +71,7 @@ def check_case(case: dict, file: str | None) -> None:
             maps = [n for n, k in kinds.items() if k == "wall_pressure_map"]
             raise CaseError(file, "output.impacts.probe", f"{impacts['probe']!r} is not a probe of kind "
                             f"\"wall_pressure_map\"; those are: {', '.join(maps) or 'none'}")
+
+
+PART = Part(name="particle", order=0, sections=SECTIONS, check_case=check_case, catalogue="particle_code.catalogue",
+            program="particle_code", has_work=loads_interface)

@@ -4,7 +4,7 @@ Both programs and the launcher call ``load_case``; it either returns the checked
 case (a plain dict with every default filled in) or raises ``CaseError`` before
 any work is done.  The schema is assembled from the sections each part of the
 code declares (``particle_code.schema``, ``fem_code.schema``,
-``coupling.schema``), so that a key is documented where it is used.
+``coupling.schema``, found by ``scene.parts``), so that a key is documented where it is used.
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import tomllib
 from pathlib import Path
 
 from . import effects
+from .parts import all_parts, program_parts
 from .schema import Bool, CaseError, Choice, Dynamic, Float, Int, Section, Text, _Context, validate_table
 
 CORE_SCHEMA = {
@@ -56,17 +57,10 @@ CORE_SCHEMA = {
 }
 
 
-def _program_sections() -> dict:
-    from coupling.schema import SECTIONS as coupling_sections
-    from fem_code.schema import SECTIONS as fem_sections
-    from particle_code.schema import SECTIONS as particle_sections
-
-    return {**particle_sections, **fem_sections, **coupling_sections}
-
-
 def full_schema() -> dict:
     schema = dict(CORE_SCHEMA)
-    schema.update(_program_sections())
+    for part in all_parts():
+        schema.update(part.sections)
     schema["effects"] = Dynamic(default={}, lookup=effects.effect_schema, names=effects.effect_names,
                                 doc="the physical effects that are on, each with its parameters")
     return schema
@@ -171,12 +165,8 @@ def load_case(path: str | Path, overrides: list[str] = ()) -> dict:
 
     resolve_period(case, file)
     check_motion(case, file)
-    from coupling.schema import check_case as check_coupling
-    from fem_code.schema import check_case as check_fem
-    from particle_code.schema import check_case as check_particles
-
-    for check in (check_particles, check_fem, check_coupling):
-        check(case, file)
+    for part in all_parts():
+        part.check_case(case, file)
     return case
 
 
@@ -186,13 +176,7 @@ def coupled(case: dict) -> bool:
 
 
 def programs(case: dict) -> list[str]:
-    """Which programs a case starts: 'particle' when it has particles, 'fem' when it has a structure."""
-    from particle_code.schema import loads_interface
-
-    out = []
-    if loads_interface(case):
-        out.append("particle")
-    if case.get("structure") is not None and case["structure"]["response"] == "elastic":
-        out.append("fem")
-    return out
+    """Which programs a case starts, in launch order: 'particle' when it has particles (or a prescribed
+    interface load), 'fem' when it has an elastic structure (each program's ``Part.has_work``)."""
+    return [name for name, part in program_parts().items() if part.has_work(case)]
 

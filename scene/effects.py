@@ -34,6 +34,7 @@ import time
 from collections import defaultdict
 from typing import ClassVar
 
+from .parts import all_parts
 from .schema import CaseError, Param
 
 # Order of the phases of one step. Rate phases are evaluated once a step;
@@ -113,10 +114,9 @@ def register(cls: type[Effect]) -> type[Effect]:
 
 
 def _load_catalogues() -> None:
-    # The programs' effect modules register themselves on import; importing them
-    # here keeps the registry complete wherever a case is validated.
-    import particle_code.catalogue  # noqa: F401
-    import fem_code.catalogue  # noqa: F401
+    # The programs' effect modules register themselves on import; loading the parts
+    # (scene.parts imports their catalogues) keeps the registry complete wherever a case is validated.
+    all_parts()
 
 
 def effect_schema(name: str) -> dict | None:

@@ -22,12 +22,12 @@ from pathlib import Path
 from .cli import checked_case
 from .case import coupled, programs
 from .effects import one_rank_effects
+from .parts import program_parts
 from .records import default_out_dir, merge_summaries, merge_timeseries
 from .report import report
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CASE = ROOT / "cases" / "default.toml"
-MODULES = {"particle": "particle_code", "fem": "fem_code"}
 
 
 def arguments() -> argparse.ArgumentParser:
@@ -59,7 +59,8 @@ def command(case_file: str, out_dir: Path, args, progs: list[str], progress: str
     for i, prog in enumerate(progs):
         if i:
             line.append(":")
-        line += ["-n", str(ranks[prog]), sys.executable, "-m", "mpi4py", "-m", MODULES[prog], case_file,
+        module = program_parts()[prog].program
+        line += ["-n", str(ranks[prog]), sys.executable, "-m", "mpi4py", "-m", module, case_file,
                  "--out", str(out_dir), "--progress", progress]
         for o in args.overrides:
             line += ["--set", o]

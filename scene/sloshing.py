@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal, special
+from scipy import special
 
 G = 9.81  # m/s^2
 
@@ -36,6 +36,8 @@ def response(numerator, denominator, u: np.ndarray, t: np.ndarray) -> np.ndarray
     """Output of the linear system numerator(s)/denominator(s) from rest under u(t), exact for
     piecewise-linear u (scipy.signal.lsim) on a uniform grid as fine as the finest sample
     spacing, read back at the samples ``t`` (which need not be uniform)."""
+    from scipy import signal  # here: importing it (and scipy.stats with it) costs every program start 1-2 s
+
     t = np.asarray(t, float)
     dt = np.min(np.diff(t))
     grid = t[0] + dt * np.arange(int(np.ceil((t[-1] - t[0]) / dt * (1 - 1e-12))) + 1)
