@@ -44,6 +44,12 @@ import numpy as np
 from .link import CouplingError
 
 
+# A DEM contact on the structure is a stiff spring whose force the structure receives one coupling step late:
+# the lag acts as a negative damping k_c dt_c against the structure's own (tests/coupling/test_fsi_panel_wet_sphere.py)
+CONTACT_CAUSE = ("; or grains in contact with the structure: the contact force, one coupling step late, acts as a "
+                 "negative damping of contact stiffness x coupling.dt against the structure's own damping")
+
+
 class UnstableCoupling(CouplingError):
     """The interface energy grows beyond what the fluid can supply: the staggered scheme is unstable."""
 
@@ -62,6 +68,7 @@ class EnergyGuard:
     def __init__(self, case: dict):
         s = case["coupling"]["stability"]
         self.active = guard_active(case)
+        self.grains = case.get("granular") is not None
         self.window, self.growth, self.ceiling = int(s["window"]), float(s["growth"]), float(s["ceiling"])
         self.trend = int(s["trend"])
         self.energy = deque(maxlen=self.trend * self.window + 1)   # E over the last trend windows + 1 steps
@@ -109,8 +116,9 @@ class EnergyGuard:
                 f"{ratio:.3g} times the {self.supply:.3g} J that the fluid's mean load can supply through the "
                 f"interface motion (max interface displacement {umax:.3g} m). The sequential-staggered coupling "
                 "is unstable (added-mass effect: too much fluid mass against the structure's mass per "
-                "coupling step); use a smaller coupling.dt or a heavier/thicker structure, or set "
-                "[coupling.stability] guard = \"off\" to run on")
+                f"coupling step{CONTACT_CAUSE if self.grains else ''}); use a smaller coupling.dt, a "
+                "heavier/thicker structure or coupling.scheme = \"implicit\", or set [coupling.stability] "
+                "guard = \"off\" to run on")
 
     def growing(self):
         """(energy at its start J, coupling steps) of the growth the test of the module doc sees, or None."""

@@ -53,13 +53,13 @@ NaN/Inf, no particle outside, rho/rho0 within +-10 %, the roof vertex pressure (
 below rho0 c0 U = 40 kPa with U = 2 m/s the slam speed the case's c0 = 10 U is chosen for, the
 largest von Mises stress below steel's yield 250 MPa, the fluid's energy never above its start plus
 the base excitation's work by more than 2.5 % of its scale (the start's 2 481 J), identical twice.
-Measured on that run, to 3.5 s: 0 outside, rho/rho0 [0.9430, 1.0464], roof vertex pressure 4.31 kPa
-(the Shepard point probes read up to 18.7 kPa: splashes), von Mises 2.10 MPa, largest fluid speed
-3.81 m/s, energy growth 0.019, at t = 0.01 s: the start from the hydrostatic field is not the
-wall-weight boundary's discrete equilibrium, its terms put 46 J into the fluid in the first 10 ms;
-from the excitation's start on the energy stays below that (down to -0.075 of the scale by 4 s).
-The run took 14 min 17 s on the loaded machine (10.5 min of CPU for the two programs; README: 688 s
-for 6 s on a quiet one), so the slow test (two runs) was not run here.  The default run has no
+Measured (the slow test, both runs, 2026-12-21; 4 391 coupling steps each, 441 s a run beside other
+jobs): 6 impacts by 3.5 s, the fifth at 3.254 s; 0 outside, rho/rho0 [0.9430, 1.0464], roof vertex
+pressure 4.63 kPa (the Shepard point probes read up to 18.7 kPa: splashes), von Mises 2.10 MPa,
+largest fluid speed 3.81 m/s, energy growth 0.019, at t = 0.01 s: the start from the hydrostatic
+field is not the wall-weight boundary's discrete equilibrium, its terms put 46 J into the fluid in
+the first 10 ms; from the excitation's start on the energy stays below that (down to -0.075 of the
+scale by 4 s); the second run identical to the first.  The default run has no
 coarse version: the coarse tank (``cases/default.toml``) reaches its first impact only at 2.24 s,
 202 s here, beyond this file's share of the default budget.
 """
