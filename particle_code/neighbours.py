@@ -404,11 +404,16 @@ def _scan_chunks(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count,
     return fitted.all()
 
 
-@njit(cache=True, parallel=True)
-def _compact_chunks(chunk_first, chunk_room, buffer, start, pairs):
-    for c in prange(chunk_first.shape[0] - 1):
-        a, b = start[chunk_first[c]], start[chunk_first[c + 1]]
-        pairs[a:b] = buffer[chunk_room[c]:chunk_room[c] + b - a]
+@njit(cache=True)
+def _compact_chunks(chunk_first, chunk_room, buffer, start):
+    """Move each chunk's pairs down to start[chunk_first[c]] in place, chunk after chunk: a chunk's stretch
+    begins at or after its place (the room before it holds at least the pairs before it), so a forward
+    copy never overwrites pairs still to be moved."""
+    for c in range(chunk_first.shape[0] - 1):
+        a, b, r = start[chunk_first[c]], start[chunk_first[c + 1]], chunk_room[c]
+        if r != a:
+            for k in range(b - a):
+                buffer[a + k] = buffer[r + k]
 
 
 class PairList:
@@ -418,7 +423,7 @@ class PairList:
     into the source set).  Built race-free in parallel: given ``previous_start`` (the
     offsets of the last list of the same points, whose pairs the caller has let go:
     they would double the peak memory), in one search into per-chunk room sized from
-    it and a copy (111 against 169 ms for 5.2e6 pairs, 2 threads), else, or when a
+    it, compacted in place (111 against 169 ms for 5.2e6 pairs, 2 threads), else, or when a
     chunk overflows, in two passes (count, fill).  Cost linear in the number of points
     at fixed density.  Pair kernels then visit only true neighbours (about 15 % of the
     27-cell candidates in 3D), however many effects loop over them in a step.
@@ -451,8 +456,10 @@ class PairList:
             counts = np.empty(n, dtype=np.int64)
             if _scan_chunks(*args, first, room, buffer, counts):
                 np.cumsum(counts, out=self.start[1:])
-                self.pairs = np.empty(int(self.start[-1]), dtype=index)
-                _compact_chunks(first, room, buffer, self.start, self.pairs)
+                _compact_chunks(first, room, buffer, self.start)
+                # shrunk where it lies (realloc): the build's peak is the room, not the room and a copy
+                buffer.resize(int(self.start[-1]), refcheck=False)
+                self.pairs = buffer
                 self.searches = 1
                 return
             del buffer          # a chunk overflowed (the flow compressed): count, then fill
