@@ -205,7 +205,7 @@ class Grid:
     On a periodic axis (``period[k] > 0``, m) the grid spans exactly one period
     with ``counts[k] = floor(period / cutoff)`` cells (each at least ``cutoff``
     wide) and the neighbour cells wrap around; the image shift of each
-    neighbour cell is in ``nbr_shift``.  ``nbr_cells[c, :nbr_count[c]]`` are the
+    neighbour cell is ``nbr_shift[nbr_image[c, a]]``.  ``nbr_cells[c, :nbr_count[c]]`` are the
     cells adjacent to ``c`` (itself included), precomputed once per grid shape.
     """
 
@@ -215,7 +215,8 @@ class Grid:
         self.counts = np.ascontiguousarray(counts, dtype=np.int64)
         self.period = np.ascontiguousarray(period, dtype=np.float64)
         self.ncells = int(np.prod(self.counts))
-        self.nbr_cells, self.nbr_count, self.nbr_shift = _neighbour_cells(self.counts, self.period)
+        self.nbr_cells, self.nbr_count, self.nbr_image = _neighbour_cells(self.counts, self.period)
+        self.nbr_shift = image_shifts(self.period)
 
     def same_shape(self, counts, period) -> bool:
         return np.array_equal(self.counts, counts) and np.array_equal(self.period, period)
@@ -223,11 +224,14 @@ class Grid:
 
 @njit(cache=True)
 def _neighbour_cells(counts, period):
+    """(cells, count, image): the adjacent cells of each cell (int32, -1 past the count) and, per adjacent
+    cell, the index (sx + 1) + 3 (sy + 1) + 9 (sz + 1) of its image shift (s_k period_k, s_k in -1, 0, 1) in
+    ``image_shifts``: a cell's table is 27 x 5 bytes, not 27 x 32 (the shift vectors themselves)."""
     nx, ny, nz = counts[0], counts[1], counts[2]
     ncells = nx * ny * nz
-    cells = np.full((ncells, 27), -1, dtype=np.int64)
+    cells = np.full((ncells, 27), -1, dtype=np.int32)
     count = np.zeros(ncells, dtype=np.int64)
-    shift = np.zeros((ncells, 27, 3))
+    image = np.full((ncells, 27), 13, dtype=np.uint8)       # 13: no shift
     n_axis = np.array([nx, ny, nz])
     for c in range(ncells):
         idx = np.array([c % nx, (c // nx) % ny, c // (nx * ny)])
@@ -238,13 +242,13 @@ def _neighbour_cells(counts, period):
                     d = (dx, dy, dz)
                     ok = True
                     j = np.zeros(3, dtype=np.int64)
-                    s = np.zeros(3)
+                    code = 13
                     for k in range(3):
                         jk = idx[k] + d[k]
                         if jk < 0 or jk >= n_axis[k]:
                             if period[k] > 0.0 and n_axis[k] >= 3:
                                 # The image of the wrapped cell lies one period away.
-                                s[k] = period[k] if jk >= n_axis[k] else -period[k]
+                                code += (3 ** k) * (1 if jk >= n_axis[k] else -1)
                                 jk = jk % n_axis[k]
                             else:
                                 ok = False
@@ -253,11 +257,16 @@ def _neighbour_cells(counts, period):
                         j[k] = jk
                     if ok:
                         cells[c, m] = (j[2] * ny + j[1]) * nx + j[0]
-                        for k in range(3):
-                            shift[c, m, k] = s[k]
+                        image[c, m] = code
                         m += 1
         count[c] = m
-    return cells, count, shift
+    return cells, count, image
+
+
+def image_shifts(period: np.ndarray) -> np.ndarray:
+    """The 27 image shifts (27, 3) m indexed as in ``_neighbour_cells``."""
+    s = np.array([[(a % 3) - 1, (a // 3) % 3 - 1, a // 9 - 1] for a in range(27)], dtype=np.float64)
+    return np.ascontiguousarray(s * np.asarray(period, dtype=np.float64)[:3])
 
 
 def make_grid(point_sets, cutoff: float, periodic_origin=None, period=None, previous: Grid | None = None) -> Grid:
@@ -336,7 +345,7 @@ class CellList:
 
 
 @njit(cache=True, inline="always", fastmath=True)
-def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift, r2max,
           exclude_self, pairs, m, limit):
     """Count (fill = False) or write into pairs[m:limit] the sources within sqrt(r2max) of destination i;
     returns m + their number (also those beyond ``limit``, which are counted, not written)."""
@@ -348,9 +357,10 @@ def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_coun
     for a in range(nbr_count[c]):
         cc = nbr_cells[c, a]
         # the image shift is the same for the whole neighbour cell: hoisted out of the loop
-        px = xi - nbr_shift[c, a, 0]
-        py = yi - nbr_shift[c, a, 1]
-        pz = zi - nbr_shift[c, a, 2]
+        s = nbr_image[c, a]
+        px = xi - nbr_shift[s, 0]
+        py = yi - nbr_shift[s, 1]
+        pz = zi - nbr_shift[s, 2]
         for k in range(cell_start_s[cc], cell_start_s[cc + 1]):
             j = order_s[k]
             dx = px - xs[j, 0]
@@ -367,27 +377,28 @@ def _scan(i, fill, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_coun
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _count_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max, exclude_self):
+def _count_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift, r2max,
+                 exclude_self):
     n = xd.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     dummy = np.zeros(1, dtype=np.int32)
     for i in prange(n):
-        counts[i] = _scan(i, False, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift,
-                          r2max, exclude_self, dummy, 0, 0)
+        counts[i] = _scan(i, False, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image,
+                          nbr_shift, r2max, exclude_self, dummy, 0, 0)
     return counts
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _fill_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+def _fill_pairs(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift, r2max,
                 exclude_self, start, pairs):
     for i in prange(xd.shape[0]):
-        _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
+        _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift, r2max,
               exclude_self, pairs, start[i], start[i + 1])
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _scan_chunks(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max, exclude_self,
-                 chunk_first, chunk_room, buffer, counts):
+def _scan_chunks(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift, r2max,
+                 exclude_self, chunk_first, chunk_room, buffer, counts):
     """One search of every destination, chunk c (destinations chunk_first[c]:chunk_first[c+1]) writing its
     pairs one after another into buffer[chunk_room[c]:chunk_room[c+1]]; counts[i] = i's neighbours.
     Returns whether every chunk fitted in its room."""
@@ -396,8 +407,8 @@ def _scan_chunks(xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count,
     for c in prange(n_chunks):
         m = chunk_room[c]
         for i in range(chunk_first[c], chunk_first[c + 1]):
-            k = _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_shift, r2max,
-                      exclude_self, buffer, m, chunk_room[c + 1])
+            k = _scan(i, True, xd, cell_of_d, xs, order_s, cell_start_s, nbr_cells, nbr_count, nbr_image, nbr_shift,
+                      r2max, exclude_self, buffer, m, chunk_room[c + 1])
             counts[i] = k - m
             m = k
         fitted[c] = m <= chunk_room[c + 1]
@@ -440,7 +451,7 @@ class PairList:
                  cutoff: float, same_set: bool, previous_start: np.ndarray | None = None):
         g = dest_cells.grid
         args = (dest, dest_cells.cell_of, source, source_cells.order, source_cells.cell_start,
-                g.nbr_cells, g.nbr_count, g.nbr_shift, cutoff * cutoff, same_set)
+                g.nbr_cells, g.nbr_count, g.nbr_image, g.nbr_shift, cutoff * cutoff, same_set)
         n = dest.shape[0]
         index = np.int32 if source.shape[0] < 2**31 else np.int64
         self.start = np.zeros(n + 1, dtype=np.int64)
