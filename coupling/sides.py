@@ -57,8 +57,11 @@ def handshake_info(case: dict, restart_step: int) -> dict:
 
 
 def coupling_steps(case: dict) -> int:
+    """Coupling steps of the run: to time.end, at most time.max_steps (a coupled run counts coupling steps)."""
     n = case["time"]["end"] / case["coupling"]["dt"]
-    return max(1, int(round(n)) if abs(n - round(n)) < 1e-9 * n else int(math.ceil(n)))
+    steps = max(1, int(round(n)) if abs(n - round(n)) < 1e-9 * n else int(math.ceil(n)))
+    limit = case["time"]["max_steps"]
+    return steps if limit is None else min(steps, limit)
 
 
 def _injected_fault(program: str, step: int, data: np.ndarray, state=None) -> None:

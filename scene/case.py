@@ -29,7 +29,8 @@ CORE_SCHEMA = {
                     doc="fixed time step; default: from the stability limits of the active effects"),
         "cfl": Float(default=0.25, positive=True, max=1.0,
                      doc="fraction of the stability limits taken as the time step"),
-        "max_steps": Int(default=None, min=1, doc="stop after this many steps (for smoke tests)"),
+        "max_steps": Int(default=None, min=1, doc="stop after this many steps (for smoke tests; a coupled run: "
+                                                  "coupling steps)"),
     }),
     "output": Section(doc="what a run writes into its results folder", fields={
         "snapshot_interval": Float(default=None, positive=True, unit="s",

@@ -112,3 +112,16 @@ def test_restart_continues_the_run(coupled_run, tmp_path):
     with h5py.File(coupled_run / "timeseries.h5") as a, h5py.File(rest / "timeseries.h5") as b:
         assert len(b["time"]) == len(a["time"]) == 20
         np.testing.assert_allclose(b["structure/reaction"][()], a["structure/reaction"][()], rtol=1e-12, atol=1e-9)
+
+
+def test_max_steps_counts_coupling_steps(tmp_path):
+    """``time.max_steps`` in a coupled run stops both programs after that many coupling steps (it used to be
+    ignored: the run went on to time.end)."""
+    from scene.case import load_case
+
+    proc = run_case(CASE, tmp_path, "--set", "time.max_steps=2", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    dt = load_case(CASE)["coupling"]["dt"]
+    assert summary["status"] == "ok" and summary["fem"]["steps"] == 2
+    assert summary["t_end"] == pytest.approx(2 * dt, rel=1e-12)
