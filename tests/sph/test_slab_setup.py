@@ -58,7 +58,8 @@ def test_ranks_build_disjoint_slabs_of_the_one_rank_fluid(case_file, sets):
     assert max(counts) - min(counts) <= layer, (counts, layer)
     for rank, p in enumerate(parts):
         c = p["position"][:, axis]
-        assert np.all(c >= (cuts[rank - 1] if rank else -np.inf)) and np.all(c < (cuts[rank] if rank < RANKS - 1 else np.inf))
+        lo, hi = (cuts[rank - 1] if rank else -np.inf), (cuts[rank] if rank < RANKS - 1 else np.inf)
+        assert np.all(c >= lo) and np.all(c < hi)
 
 
 def test_layers_stream_the_region_lattice_in_order():
