@@ -3,7 +3,8 @@
 ``wall_force``: the total force (N, a vector of the case's dimension) that the
 particles put on a wall region: the fluid on wall particles and on triangle
 walls (``particle_code.sph.probes.fluid_wall_force``) plus the grains' contact
-forces (``particle_code.dem.wall_contact.wall_loads``), restricted to the
+forces (``particle_code.dem.wall_contact.wall_loads``; blocks' corners and their
+contacts with the walls' edges, ``dem.block_wall_edges``, too), restricted to the
 [[walls]] entry ``wall`` (default all walls) and to the box [box_min, box_max]
 (default everywhere).
 """
@@ -67,7 +68,9 @@ class WallForce:
         if contacts is not None and state.walls is not None:
             from .dem.wall_contact import wall_loads
 
-            out += wall_loads(contacts.contacts, state.walls, self.wall, self.lo, self.hi)[: state.dim]
+            blocks = state.grains.dem.blocks
+            for c in [contacts.contacts] + (blocks.edge_lists if blocks is not None else []):
+                out += wall_loads(c, state.walls, self.wall, self.lo, self.hi)[: state.dim]
         return out
 
 

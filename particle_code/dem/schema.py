@@ -14,6 +14,8 @@ DEM is 3D only.  Units SI.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from scene.schema import (CaseError, Choice, File, Float, Int, Section, SectionList, Text,
                           Vector)
 
@@ -195,6 +197,12 @@ def check_case(case: dict, file) -> None:
             nv = len(b["vertices"]) // 3
             if any(f != int(f) or not 0 <= f < nv for f in b["faces"]):
                 raise CaseError(file, f"{key}.faces", f"face indices must be integers in [0, {nv})")
+            above = _convexity_defect(b["vertices"], b["faces"])
+            if above > 0.0:
+                raise CaseError(file, f"{key}.vertices",
+                                f"the block is not convex (a vertex {above:.3g} m outside the plane of a face "
+                                "with outward normal): its rounded corners and its contacts with wall edges "
+                                "assume a convex block; split it into convex blocks")
         _check_quaternion(b["orientation"], file, f"{key}.orientation")
     bnames = body_names(g)
     for i, n in enumerate(bnames):
@@ -237,6 +245,18 @@ def check_case(case: dict, file) -> None:
                             "[[granular.spheres]]")
         if p["kind"] in PROBES and "dem_integrator" not in effects:
             raise CaseError(file, f"probes[{i}].kind", f"probe {p['kind']!r} needs the DEM ([effects.dem_integrator])")
+
+
+def _convexity_defect(vertices, faces) -> float:
+    """The largest distance (m) of a vertex outside the plane of a face (outward normals, right hand),
+    beyond 1e-9 of the block's size; 0 for a convex block."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    f = np.asarray(faces, float).reshape(-1, 3).astype(np.int64)
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    out = np.einsum("fj,vfj->vf", n, v[:, None, :] - v[f[:, 0]][None, :, :]).max()
+    size = float(np.ptp(v, axis=0).max())
+    return float(out) if out > 1e-9 * size else 0.0
 
 
 def _check_quaternion(q, file, key):

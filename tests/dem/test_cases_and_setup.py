@@ -48,6 +48,16 @@ material = "{mat}"
 [effects.dem_integrator]
 """
 
+# a 2 cm cube with its corner (+, +, +) pushed in to the centre: not convex
+DENTED_BOX = """[[granular.blocks]]
+shape = "mesh"
+material = "sand"
+position = [0.1, 0.0, 0.0]
+vertices = [-0.01, -0.01, -0.01, 0.01, -0.01, -0.01, 0.01, 0.01, -0.01, -0.01, 0.01, -0.01, -0.01, -0.01, 0.01,
+            0.01, -0.01, 0.01, 0.0, 0.0, 0.0, -0.01, 0.01, 0.01]
+faces = [0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7, 0, 1, 5, 0, 5, 4, 1, 2, 6, 1, 6, 5, 2, 3, 7, 2, 7, 6, 3, 0, 4, 3, 4, 7]
+"""
+
 
 @pytest.mark.parametrize("dim, mat, effects, key", [
     (3, "clay", "[effects.linear_spring_dashpot]", "granular.spheres[0].material"),
@@ -55,6 +65,7 @@ material = "{mat}"
     (3, "sand", "[effects.hertz_mindlin]", "granular.materials[0].young_modulus"),
     (3, "sand", "[effects.rolling_resistance]\n[effects.linear_spring_dashpot]", "effects.rolling_resistance"),
     (3, "sand", "[effects.linear_spring_dashpot]\n[effects.hertz_mindlin]", "effects.linear_spring_dashpot"),
+    (3, "sand", "[effects.linear_spring_dashpot]\n[effects.block_contact]\n" + DENTED_BOX, "granular.blocks[0].vertices"),
 ])
 def test_bad_cases_name_the_key(tmp_path, dim, mat, effects, key):
     text = BASE.format(dim=dim, mat=mat, effects=effects)

@@ -30,19 +30,19 @@ its case.  Measured values (one core, December 2026) next to each bound.
 
 ``cases/hard/dem_edge_vertex_drops.toml``: two clumps (three spheres, r 10/8/7 mm) and two
 polyhedral blocks (40 x 30 x 20 mm) dropped at 3 m/s onto the top edge and the top corner of a
-box pedestal (triangle patches), 10 ms (the clumps strike at 0.36 ms and fly off outwards; the
-blocks land flat and tip over).  Energy growth <= 1e-4 (measured 3.5e-5).  Per body:
+box pedestal (triangle patches), 10 ms (the clumps strike at 0.36 ms, the blocks at 0.2 ms, and all
+bounce off outwards; slow: 0.3 s, to where they land on the floor).  Energy growth <= 1e-4
+(measured 3.5e-5; slow 3.5e-5).  Per body:
 - clumps: each member's centre never closer to the pedestal than its radius less the spring's
   overlap bound v0 sqrt(M / k) = 0.42 mm (M <= 0.0194 kg, the members' volumes without overlap)
   (measured: least gap -0.27 mm on the edge, -0.26 mm on the corner), and clear of it at the end
   (measured 12.9 mm); translational energy 1/2 V^2 + g z never above its start by more than 1e-4
   of it (measured: the start is the largest);
-- blocks (xfail strict): the centre never closer to the pedestal than the half thickness 10 mm
-  less v0 sqrt(M / k) = 0.73 mm (M = 0.06 kg).  Measured 0.99 mm from the edge and 0.52 mm from
-  the corner: ``block_contact`` touches walls only through the block's corner spheres
-  (``particle_code/dem/polyhedra.py``), so a wall edge or vertex that meets a block's face between
-  its corners is not seen and passes through the block (9 mm deep into it at 4-5 ms).  The
-  watch does not see it either: no corner sphere's centre enters the pedestal.
+- blocks: the centre never closer to the pedestal than the half thickness 10 mm less
+  v0 sqrt(M / k) = 0.73 mm (M = 0.06 kg) (measured 9.74 mm from the edge, 9.68 mm from the
+  corner).  Before the blocks touched the walls' convex edges and corners
+  (``particle_code/dem/block_wall_edges.py``) they touched walls only through their corner
+  spheres, and the edge and the corner passed 9 mm into them (0.99 and 0.52 mm from the centre).
 """
 from __future__ import annotations
 
@@ -202,10 +202,7 @@ def test_edge_vertex_drops_stable(drops):
     print(stability.bounds(drops[0], energy_growth=growth))
 
 
-@pytest.mark.parametrize("feature", ["edge", "vertex"])
-def test_clump_dropped_on_wall(drops, feature):
-    run = drops[0]
-    name = f"clump_{feature}"
+def check_clump(run: stability.HardRun, name: str):
     case = load_case(DROPS)
     clump = case["granular"]["clumps"][BODIES[name]]
     rho = case["granular"]["materials"][0]["density"]
@@ -224,14 +221,7 @@ def test_clump_dropped_on_wall(drops, feature):
     assert excess <= 1e-4, f"{name}: 1/2 V^2 + g z rose by {excess:.3g} of its start"
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: the block's centre comes within 0.99 mm of the edge and 0.52 mm of the corner (bound 9.3 mm) "
-    "(the edge or corner 9 mm deep inside the block): block_contact touches walls only through the block's corner "
-    "spheres, so a wall edge or vertex meeting a block face between its corners is not seen"))
-@pytest.mark.parametrize("feature", ["edge", "vertex"])
-def test_block_dropped_on_wall(drops, feature):
-    run = drops[0]
-    name = f"block_{feature}"
+def check_block(run: stability.HardRun, name: str):
     case = load_case(DROPS)
     block = case["granular"]["blocks"][BODIES[name] - len(case["granular"]["clumps"])]
     size = np.asarray(block["size"])
@@ -242,7 +232,30 @@ def test_block_dropped_on_wall(drops, feature):
     excess = translational_energy_excess(run, name)
     print(stability.bounds(run, body=name, least_centre_distance_mm=1e3 * gap.min(),
                            bound_mm=1e3 * (0.5 * size.min() - tol), least_distance_to_feature_mm=1e3 * near,
-                           energy_excess=excess))
+                           energy_excess=excess, end_position=np.round(x[-1], 4).tolist()))
     assert gap.min() >= 0.5 * size.min() - tol, (
         f"{name}: centre {gap.min() * 1e3:.2f} mm from the pedestal, the half thickness is {500 * size.min():.1f} mm")
     assert excess <= 1e-4
+
+
+@pytest.mark.parametrize("feature", ["edge", "vertex"])
+def test_clump_dropped_on_wall(drops, feature):
+    check_clump(drops[0], f"clump_{feature}")
+
+
+@pytest.mark.parametrize("feature", ["edge", "vertex"])
+def test_block_dropped_on_wall(drops, feature):
+    check_block(drops[0], f"block_{feature}")
+
+
+@pytest.mark.slow
+def test_edge_vertex_drops_to_the_floor(tmp_path):
+    """0.3 s: every body bounces off its edge or corner, flies outwards and lands on the floor."""
+    one, two = (stability.run(DROPS, tmp_path / k, "time.end=0.3") for k in ("a", "b"))
+    growth = stable(one, two)
+    print(stability.bounds(one, energy_growth=growth))
+    for name in BODIES:
+        (check_clump if name.startswith("clump") else check_block)(one, name)
+        end = one.series[f"{name}_position"][-1]
+        assert end[2] < 0.5 * PEDESTAL[1][2] and box_signed_distance(end, *PEDESTAL) > 0.0, (
+            f"{name}: ends at {end}, not on the floor beside the pedestal")
