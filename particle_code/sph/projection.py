@@ -42,7 +42,11 @@ Free surface (``free_surface``):
   p_i |m_i| / d_i (m_i = sum_j c_ij (x_j - x_i), the void's moment being -m_i), and its
   pressure force the difference between the odd mirror and the symmetric form's implicit
   void p = -p_i (``add_surface_mirror``).  Hydrostatic pressure is then exact on the
-  lattice to round-off, surface particles included;
+  lattice to round-off, surface particles included.  A particle with at most half a
+  support of liquid (kernel sum C <= ``SPRAY_KERNEL_SUM`` = 0.5: on or past any plane
+  through the liquid, a film, a jet's tip, spray) is held at p = 0, the mirror's value on
+  the surface: as an unknown its row, a few wall or fluid neighbours and a small mirror
+  term, was nearly singular;
 - ``"dirichlet"`` (the thesis's): p = 0 on the particles whose kernel sum C^n
   (``free_surface.surface_sums``) is below ``free_surface_threshold`` (0.95-0.97).  The
   surface then sits on the top particle row, dp/2 below the liquid's surface: the column
@@ -181,6 +185,7 @@ SOURCE_TERMS = ("velocity_divergence", "density_invariance", "mixed")
 MAX_WALL_PASSES = 3        # solves of a step while the set of dry walls (particles, sheets, quadrants) changes
 MIN_SURFACE_DISTANCE = 0.25     # dp: the nearest a particle's free surface is taken to be
 MIRROR_MIN_VOID = 1e-3     # void weight (of a full support's) from which a particle gets the surface mirror
+SPRAY_KERNEL_SUM = 0.5     # kernel sum (of a full support's) at or below which a particle is spray: p = 0
 
 
 @dataclass
@@ -422,7 +427,11 @@ class Projection(Effect):
             void_distance = surface_distance(self.full * (1.0 - conc), self.tables.q0, self.tables.dq,
                                              self.tables.z, fl.h, MIRROR_MIN_VOID * self.full,
                                              MIN_SURFACE_DISTANCE * fl.dp)
-            dirichlet = np.zeros(n, dtype=np.bool_)
+            # at most half a support of liquid: the particle is on or past any plane through the liquid
+            # (a film, a jet's tip, spray), where the mirror's surface distance goes to 0 and the odd mirror's
+            # p = 0 on the surface holds the particle itself; as an unknown its row was nearly singular (a lone
+            # film particle on the dam break's wall took 66 kPa and left at 24.5 m/s)
+            dirichlet = conc <= SPRAY_KERNEL_SUM
         else:
             void_distance = np.zeros(n)
             dirichlet = surface.copy()
