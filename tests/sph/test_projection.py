@@ -150,10 +150,11 @@ def test_isph_dam_break_through_the_impact():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured at dp = 0.02 m (450 particles) to 1 s: 24 / 1 / 2 particles past the first row "
-                          "of wall particles (velocity divergence / density invariance / mixed): the liquid in "
-                          "tension next to the wall after the impact dries the wall particles, which then take no "
-                          "pressure; at dp = 0.01 m the mixed term lets one through by 2 s (the test below)")
+                   reason="measured at dp = 0.02 m (450 particles) to 1 s: 12 / 0 / 23 particles past the first row "
+                          "of wall particles (velocity divergence / density invariance / mixed; 24 / 1 / 2 before "
+                          "spray particles were held at p = 0): the liquid in tension next to the wall after the "
+                          "impact dries the wall particles, which then take no pressure; at dp = 0.01 m whether the "
+                          "mixed term lets one through by 2 s depends on the run's round-off (the test below)")
 def test_isph_dam_break_stays_in_the_tank_at_a_coarse_spacing():
     outside = [dam_break(source, 0.02, 1.0)[1] for source in ("velocity_divergence", "density_invariance", "mixed")]
     assert max(outside) == 0, outside
