@@ -21,4 +21,11 @@ fi
 export PATH="$VENV/bin:$PATH"
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$ROOT/.numba_cache}"
 export NUMBA_THREADING_LAYER="${NUMBA_THREADING_LAYER:-omp}"
+# Kernels for the generic x86-64 target, not this CPU's: a kernel numba compiles in the process and
+# the same kernel loaded from its cache then give the same bits (with the host's AVX-512 code they
+# differed by an ulp, tests/scene/test_cache_reproducibility.py), and on this machine the SPH step
+# ran 2.0-2.3x faster (scripts/bench_vs_peers.py, 96 512 particles: 1.27-1.49 against 2.78-2.95 us
+# per particle-step).  NUMBA_CPU_NAME=host in the environment restores the native target.
+export NUMBA_CPU_NAME="${NUMBA_CPU_NAME:-generic}"
+if [ "$NUMBA_CPU_NAME" = host ]; then unset NUMBA_CPU_NAME; fi
 export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"

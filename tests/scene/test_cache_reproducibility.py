@@ -2,13 +2,14 @@
 
 The hard cases' "same result twice" and a restart's "bit for bit" compare runs that found the
 same cache.  A run that compiles its kernels (an empty ``NUMBA_CACHE_DIR``) and one that loads
-them are a different matter: measured 2026-12-21 on this machine (icelake-server), the free
-surface's position divergence of the ISPH dam break's first step differs by 4.4e-16 (1-2 ulp)
-between the two, and the dam break's chaos grew that to one particle splashed over the wall in
-one and none in the other (README, ISPH spray).  With ``NUMBA_CPU_NAME=generic`` the two agree to
-the bit; with the host's name and features given explicitly, and with FMA switched off, they still
-differ: the cached object code is not the code the process JIT-compiled (vector width or
-reassociation under ``fastmath``, not found).  A strict xfail: slow (two cold compilations).
+them are a different matter.  Measured 2026-12-21 on this machine (icelake-server) with numba's
+native target: the free surface's position divergence of the ISPH dam break's first step differed
+by 4.4e-16 (1-2 ulp) between the two, and the dam break's chaos grew that to one particle splashed
+over the wall in one run and none in the other; with the host's name and features given
+explicitly, and with FMA off, still so: the cached object code was not the code the process had
+JIT-compiled.  With ``NUMBA_CPU_NAME=generic`` the two agree to the bit, and the SPH step ran
+2.0-2.3x faster here, so ``scripts/_venv.sh`` sets it (``NUMBA_CPU_NAME=host`` restores the
+native target, and this test fails there).  Slow: two cold compilations (about a minute).
 """
 from __future__ import annotations
 
@@ -41,9 +42,6 @@ def surface_sums_in_a_new_process(cache, out):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: position divergence 4.4e-16 apart between the compiling and the cache-loading process "
-    "(the kernel sum agrees); equal with NUMBA_CPU_NAME=generic"))
 def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     cold = surface_sums_in_a_new_process(tmp_path / "cache", tmp_path / "cold.npz")
     warm = surface_sums_in_a_new_process(tmp_path / "cache", tmp_path / "warm.npz")
