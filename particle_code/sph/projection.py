@@ -427,11 +427,7 @@ class Projection(Effect):
             void_distance = surface_distance(self.full * (1.0 - conc), self.tables.q0, self.tables.dq,
                                              self.tables.z, fl.h, MIRROR_MIN_VOID * self.full,
                                              MIN_SURFACE_DISTANCE * fl.dp)
-            # at most half a support of liquid: the particle is on or past any plane through the liquid
-            # (a film, a jet's tip, spray), where the mirror's surface distance goes to 0 and the odd mirror's
-            # p = 0 on the surface holds the particle itself; as an unknown its row was nearly singular (a lone
-            # film particle on the dam break's wall took 66 kPa and left at 24.5 m/s)
-            dirichlet = conc <= SPRAY_KERNEL_SUM
+            dirichlet = conc <= SPRAY_KERNEL_SUM      # spray: p = 0 (module docstring)
         else:
             void_distance = np.zeros(n)
             dirichlet = surface.copy()
