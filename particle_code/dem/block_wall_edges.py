@@ -188,12 +188,11 @@ def edge_points(vertices, edges, edge_list, edge_normal, face_n, face_c, centre,
     return k
 
 
-def block_edge_hits(mesh, edge_list, edge_cell, world_vertices, faces, centre, reach) -> EdgeHits:
-    """This step's contacts of a block (its world vertices and outward faces) with the convex edges."""
-    a, b, c = (world_vertices[faces[:, k]] for k in range(3))
-    n = np.cross(b - a, c - a)
-    n /= np.linalg.norm(n, axis=1)[:, None]
-    off = np.einsum("ij,ij->i", n, a)
+def block_edge_hits(mesh, edge_list, edge_cell, block_faces, centre, reach) -> EdgeHits:
+    """This step's contacts of a block (``block_faces``: its faces as a ``WallMesh`` moved with it, normals
+    outward) with the convex edges ``edge_list`` of the wall ``mesh``."""
+    n = block_faces.cell_normal
+    off = np.einsum("ij,ij->i", n, block_faces.vertices[block_faces.cells[:, 0]])
     cap = 2 * len(edge_list)
     key, edge = np.empty(cap, np.int64), np.empty(cap, np.int64)
     t, depth = np.empty(cap), np.empty(cap)

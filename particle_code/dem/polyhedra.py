@@ -121,8 +121,7 @@ class BlockContact(Effect):
         for i, blk in enumerate(b.blocks):
             body = blk["body"]
             X, V, w = b.position[body], b.velocity[body], omega[body]
-            hits = block_edge_hits(mesh, self.edges, self.edge_cell, b.world_vertices(i), blk["faces"], X,
-                                   self.reach[i])
+            hits = block_edge_hits(mesh, self.edges, self.edge_cell, self.meshes[i], X, self.reach[i])
             ends = mesh.vertex_velocity[mesh.edges[hits.edge]]
             u = (1.0 - hits.t)[:, None] * ends[:, 0] + hits.t[:, None] * ends[:, 1]
             c = self.edge_lists[i]

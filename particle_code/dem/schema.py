@@ -250,10 +250,11 @@ def check_case(case: dict, file) -> None:
 def _convexity_defect(vertices, faces) -> float:
     """The largest distance (m) of a vertex outside the plane of a face (outward normals, right hand),
     beyond 1e-9 of the block's size; 0 for a convex block."""
+    from ..walls.geometry import cell_normals_and_areas
+
     v = np.asarray(vertices, float).reshape(-1, 3)
     f = np.asarray(faces, float).reshape(-1, 3).astype(np.int64)
-    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    n, _ = cell_normals_and_areas(v, f)
     out = np.einsum("fj,vfj->vf", n, v[:, None, :] - v[f[:, 0]][None, :, :]).max()
     size = float(np.ptp(v, axis=0).max())
     return float(out) if out > 1e-9 * size else 0.0

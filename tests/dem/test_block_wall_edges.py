@@ -38,7 +38,7 @@ def upward(vertices, cells) -> WallMesh:
 def hits_on(mesh, centre):
     verts, faces = box_mesh(SIZE)
     edges, cells = convex_edges(mesh)
-    return block_edge_hits(mesh, edges, cells, verts + centre, faces, np.asarray(centre),
+    return block_edge_hits(mesh, edges, cells, WallMesh(verts + centre, faces), np.asarray(centre),
                            float(np.linalg.norm(0.5 * SIZE)))
 
 
