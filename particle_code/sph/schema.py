@@ -91,6 +91,17 @@ def check_case(case: dict, file: str | None) -> None:
     if "particle_walls" in effects and not ("tait_eos" in effects or "projection" in effects):
         raise CaseError(file, "effects.particle_walls", "needs a pressure scheme for the wall pressure: add "
                                                         "[effects.tait_eos] or [effects.projection]")
+    eos = effects.get("tait_eos")
+    if eos is not None and eos.get("density_floor"):
+        from .eos import density_floor
+
+        if eos.get("minimum_pressure", "none") == "none":
+            raise CaseError(file, "effects.tait_eos.density_floor",
+                            "needs effects.tait_eos.minimum_pressure (the pressure whose density is the floor)")
+        if not density_floor(case) > 0.0:
+            raise CaseError(file, "effects.tait_eos.minimum_pressure",
+                            f"{eos['minimum_pressure']:g} Pa is at or below Tait's lowest pressure p_b - B: "
+                            "no density has it, so density_floor has none to hold")
     proj = effects.get("projection")
     if proj is not None and proj.get("solver") == "cg" and "particle_walls" in effects:
         raise CaseError(file, "effects.projection.solver", "cg needs a symmetric system; the particle walls' rows "

@@ -12,6 +12,16 @@
   naming the key, nothing written.
 - Slow (-m slow): the block of 500 kg/m^3 floats at the Archimedes draft within 3 %
   (VALIDATION.md), mean over 1.5-3 s: a strict xfail (measured +7 %: it keeps sinking).
+
+  What the energy budget shows (dp = 0.025 m, 3 s, 2026-12-21): the same tank without the block
+  comes to rest (fluid kinetic energy below 2.3 mJ after 1 s, potential energy constant to
+  0.02 J).  With it the block never settles: it rolls to 5 deg (corners 0.135-0.157 m high at
+  3 s) and turns about the vertical at 0.1-0.24 rad/s, the fluid's kinetic energy grows to 51 mJ,
+  the wall repulsion does +0.88 J of work on the fluid, and fluid plus block lose 0.92 J of
+  potential energy (fluid 0.63, block 0.29), which the artificial viscosity dissipates (0.91 J):
+  the free surface beside the block falls 2 mm (a geometric volume loss at fixed sum m/rho)
+  while the block sinks 7.5 mm below its draft; the first fluid layer under its bottom face
+  closes from 0.9 to 0.34 dp with a pressure 0.80-0.87 of the hydrostatic one at its depth.
 """
 import json
 

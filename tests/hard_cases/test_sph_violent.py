@@ -232,12 +232,11 @@ DROPLET = CASES / "hard" / "spray_droplet_2d.toml"
 DROPLET_SEEDS = range(6)
 
 
-def droplet_lowest_density(seed: int, sets: tuple[str, ...] = ()) -> float:
+def droplet(seed: int, sets: tuple[str, ...] = ()):
     """The four-particle droplet squeezed to 0.15 dp at 980 kg/m^3 with random velocities (+-1.5
-    m/s, no net momentum), run to 0.1 s: its lowest density (kg/m^3), or the program's error."""
-    from particle_code.neighbours import GridTooLarge
-    from particle_code.program import Simulation, SimulationFailed
-    from tests.sph.harness import load, run_until
+    m/s, no net momentum), ready to run (a ``Simulation``)."""
+    from particle_code.program import Simulation
+    from tests.sph.harness import load
 
     sim = Simulation(load(DROPLET, list(sets)))
     f = sim.state.fluid
@@ -246,6 +245,16 @@ def droplet_lowest_density(seed: int, sets: tuple[str, ...] = ()) -> float:
     f["density"][:] = 980.0
     centre = f["position"].mean(0)
     f["position"][:] = centre + 0.15 * (f["position"] - centre)
+    return sim
+
+
+def droplet_lowest_density(seed: int, sets: tuple[str, ...] = ()) -> float:
+    """The droplet (``droplet``) run to 0.1 s: its lowest density (kg/m^3), or the program's error."""
+    from particle_code.neighbours import GridTooLarge
+    from particle_code.program import SimulationFailed
+    from tests.sph.harness import run_until
+
+    sim = droplet(seed, sets)
     lowest = [np.inf]
     try:
         run_until(sim, 0.1, every=0.0, callback=lambda s: lowest.append(s.state.fluid["density"].min()))
@@ -274,3 +283,30 @@ def test_spray_droplet_without_tension_keeps_a_positive_density():
     lowest = [droplet_lowest_density(seed, ("effects.tait_eos.minimum_pressure=0.0",)) for seed in DROPLET_SEEDS]
     print("lowest density per seed, no tension:", lowest)
     assert all(isinstance(d, float) and d > 100.0 for d in lowest), lowest
+
+
+def test_spray_droplet_with_the_density_floor_stays_at_or_above_it():
+    """``minimum_pressure`` with ``density_floor``: the liquid separates instead of stretching.  At
+    p_min = -10 kPa (rho_min = rho0 ((p_min/B) + 1)^(1/7) = 991.63 kg/m^3) the droplet stays
+    bound, a tight cluster in tension, and no particle's density falls below rho_min after the
+    start (1e-12 relative); at p_min = 0 it flies apart (every pair more than a kernel support
+    apart at 0.1 s) at rho0.  Without the floor: negative density (the xfail above) or, at
+    p_min = 0, 179-231 kg/m^3 (the test above)."""
+    from tests.sph.harness import run_until
+
+    B = 1000.0 * 35.0 ** 2 / 7.0
+    for p_min, apart in ((-1e4, False), (0.0, True)):
+        rho_min = 1000.0 * (p_min / B + 1.0) ** (1.0 / 7.0)
+        sets = (f"effects.tait_eos.minimum_pressure={p_min}", "effects.tait_eos.density_floor=true")
+        for seed in DROPLET_SEEDS:
+            sim = droplet(seed, sets)
+            lowest = [np.inf]
+            run_until(sim, 0.1, every=0.0,
+                      callback=lambda s: s.state.t > 0 and lowest.append(s.state.fluid["density"].min()))
+            f = sim.state.fluid
+            x = f["position"][:f.count]
+            gaps = np.linalg.norm(x[:, None] - x[None], axis=2)[np.triu_indices(f.count, 1)]
+            print(f"p_min {p_min:g} Pa, seed {seed}: lowest density {min(lowest):.10g} kg/m^3 "
+                  f"(floor {rho_min:.10g}), pairs {gaps.min():.4f}-{gaps.max():.4f} m apart")
+            assert min(lowest) >= rho_min * (1 - 1e-12), (p_min, seed, min(lowest))
+            assert (gaps.min() > 2 * 1.5 * 0.0025) == apart, (p_min, seed, gaps)

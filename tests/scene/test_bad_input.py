@@ -83,6 +83,10 @@ CASES = [
     ("probe_far_outside", [("point = [0.1, 0.02]", "point = [5.0, 7.0]")], "probes[0].point"),
     ("probe_under_the_floor", [("point = [0.1, 0.02]", "point = [0.1, -0.05]")], "probes[0].point"),
     ("gauge_outside", [], "probes[1].point"),  # appended below
+    ("density_floor_without_cut_off", [("[effects.tait_eos]", "[effects.tait_eos]\ndensity_floor = true")],
+     "effects.tait_eos.density_floor"),
+    ("density_floor_below_tait", [("[effects.tait_eos]", "[effects.tait_eos]\ndensity_floor = true\n"
+                                   "minimum_pressure = -1e6")], "effects.tait_eos.minimum_pressure"),
 ]
 APPEND = {
     "missing_geometry_file": '\n[[walls]]\nname = "obstacle"\nshape = "file"\npath = "no_such_mesh.stl"\n',
