@@ -140,7 +140,7 @@ class ImplicitViscosity(Effect):
         rate, pull = np.zeros(n), np.zeros((n, dim))
         wc = sheets(state) if state.wall_sph is not None else None
         if wc is not None:
-            _, _, wall_v, _ = _views(f, dim)
+            wall_d, _, wall_v, _ = _views(f, dim)
             on = np.arange(wc.N.shape[1])[None, :] < wc.count[:, None]
             N = np.where(on, wc.N, 0.0)
             rate = 2.0 * fl.nu * N.sum(axis=1)
@@ -176,6 +176,7 @@ class ImplicitViscosity(Effect):
             vt[:] = solved[n:]
         if wc is not None:   # the walls' reaction at the solved velocity (the acceleration is already in)
             force = np.zeros_like(wc.force)
-            wall_viscous_acceleration(fl.nu, v_new, f["mass"], wc.count, wall_v, wc.N, np.zeros_like(acc), force)
+            wall_viscous_acceleration(fl.nu, v_new, f["mass"], wc.count, wall_v, wc.N, fl.h, wall_d, 0.0, 1.0,
+                                      np.empty(0), np.zeros_like(acc), force)
             wc.force += force
             _scatter(state, wc, force)

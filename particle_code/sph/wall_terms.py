@@ -9,7 +9,7 @@ d/h and kappa h) the sums over that mirror fluid become, per sheet k,
 
     drho_a/dt += -rho_a G_k (v_a - v_w,k) . n_k                    kg/(m^3 s)
     dv_a/dt   += 2 (p_a / rho_a) G_k n_k                           m/s^2
-    dv_a/dt   += -2 nu_w N_k (v_a - v_w,k)                         m/s^2
+    dv_a/dt   += -2 nu_w beta_k N_k (v_a - v_w,k)                  m/s^2
 
 The first is the time derivative of the wall density rho_a Z(d) along the
 particle's motion relative to the wall (Koschier & Bender 2017 / Bender et al.
@@ -22,7 +22,11 @@ diagnostics and probes).  The second is the ghost sum
 cancels, for a uniform pressure, exactly the part of the fluid's own sum lost
 by truncation at the wall, so a fluid at uniform pressure feels no wall force.
 The third is Morris et al. (1997, eq. 8) against mirror fluid moving with the
-wall (no-slip; moving and deforming walls through v_w), with
+wall (beta = 1; moving and deforming walls through v_w) or, with the wall
+viscosity's ``mirror_velocity = "extrapolated"``, against mirror fluid whose
+velocity is extrapolated linearly through the wall as in Morris et al.'s sec. 3.3
+(beta(d/h) >= 1, ``wall_tables.extrapolation_table``: the mirror moving with the
+wall slips, 0.8 dp per wall in plane Poiseuille flow at h = 1.3 dp), with
 nu_w = nu + alpha c0 h / (2 (dim + 2)) (the laminar viscosity of ``[fluid]``
 plus an optional artificial part, Monaghan 2005, Rep. Prog. Phys. 68:1703,
 eq. 4.8/4.9 with alpha of the artificial viscosity).
@@ -42,7 +46,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from .wall_tables.interpolation import flat_weight, lookup, moment_lookup, quadrant_lookup, quadrant_moments
+from .wall_tables.interpolation import _lin, flat_weight, lookup, moment_lookup, quadrant_lookup, quadrant_moments
 
 
 @njit(cache=True, inline="always")
@@ -177,13 +181,19 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
 
 
 @njit(cache=True, parallel=True)
-def wall_viscous_acceleration(nu, v, mass, count, wvel, Ns, acc, force):
-    """dv_a/dt += -2 nu sum_k N_k (v_a - v_w,k) (m/s^2); force[a, k] = m_a times sheet k's part (N)."""
+def wall_viscous_acceleration(nu, v, mass, count, wvel, Ns, h, dist, beta_q0, beta_dq, beta, acc, force):
+    """dv_a/dt += -2 nu sum_k beta_k N_k (v_a - v_w,k) (m/s^2); force[a, k] = m_a times sheet k's part (N).
+
+    beta_k = 1 (the mirror moves with the wall) where ``beta`` is empty, else the extrapolated
+    mirror's factor at q = d_k / h (``wall_tables.extrapolation_table``)."""
     n, dim = acc.shape
+    extrapolated = beta.shape[0] > 0
     for i in prange(n):
         for k in range(count[i]):
+            c = -2.0 * nu * Ns[i, k]
+            if extrapolated:
+                c *= _lin(beta, beta_q0, beta_dq, dist[i, k] / h)
             for d in range(dim):
-                a = -2.0 * nu * Ns[i, k] * (v[i, d] - wvel[i, k, d])
+                a = c * (v[i, d] - wvel[i, k, d])
                 acc[i, d] += a
                 force[i, k, d] += mass[i] * a
-

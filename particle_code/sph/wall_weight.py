@@ -232,8 +232,16 @@ class WallViscosity(Effect):
     needs = ("fluid",)
     requires = ("wall_weight",)
     parameters = {"alpha": Float(default=0.0, min=0.0,
-                                 doc="artificial part: adds alpha c0 h / (2 (dim + 2)) to the fluid's nu")}
+                                 doc="artificial part: adds alpha c0 h / (2 (dim + 2)) to the fluid's nu"),
+                  "mirror_velocity": Choice(default="wall", choices=("wall", "extrapolated"),
+                                            doc="velocity of the mirror fluid behind the wall: the wall's, or "
+                                                "extrapolated linearly through it (Morris 1997; no slip)")}
     fields = {"fluid": {"acceleration": "dim", "velocity": "dim", "mass": 1}}
+
+    def setup(self, state):
+        fl = context(state).fl
+        self.beta = (wt.extrapolation_table(fl.kernel.name, fl.dim) if self.params["mirror_velocity"] == "extrapolated"
+                     else (0.0, 1.0, np.empty(0)))
 
     def nu(self, state) -> float:
         fl = context(state).fl
@@ -244,10 +252,10 @@ class WallViscosity(Effect):
     def run(self, state, t, dt):
         wc = sheets(state)
         f = state.fluid
-        _, _, wvel, _ = _views(f, f.dim)
+        dist, _, wvel, _ = _views(f, f.dim)
         force = np.zeros_like(wc.force)
         wall_viscous_acceleration(self.nu(state), f["velocity"], f["mass"], wc.count, wvel, wc.N,
-                                  f["acceleration"], force)
+                                  context(state).fl.h, dist, *self.beta, f["acceleration"], force)
         wc.force += force
         _scatter(state, wc, force)
 

@@ -38,11 +38,11 @@ Modules:
 The names below are the package's interface (``_lin``, the 1D table
 interpolation, for ``consistent_pressure``); nothing is computed at import time.
 """
-from .build import QuadrantTables, WallTables, exact, quadrant_tables, wall_tables
+from .build import QuadrantTables, WallTables, exact, extrapolation_table, quadrant_tables, wall_tables
 from .interpolation import (_lin, flat_weight, lookup, lookup_many, moment_lookup, quadrant_lookup,
                             quadrant_moments)
 from .lattice import lattice_quadrant_tables, lattice_sum, lattice_wall_tables
 
-__all__ = ["QuadrantTables", "WallTables", "exact", "quadrant_tables", "wall_tables", "flat_weight", "lookup",
+__all__ = ["QuadrantTables", "WallTables", "exact", "extrapolation_table", "quadrant_tables", "wall_tables", "flat_weight", "lookup",
            "lookup_many", "moment_lookup", "quadrant_lookup", "quadrant_moments", "lattice_quadrant_tables",
            "lattice_sum", "lattice_wall_tables"]

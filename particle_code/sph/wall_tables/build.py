@@ -151,6 +151,49 @@ def _fill(w, dwdr, dim, qs, ks, Q, xg, wg, Z, G, N):
             N[a, b] = volume_integral(1, w, dwdr, dim, qs[a], ks[b], Q, xg, wg)
 
 
+# Morris's extrapolated mirror velocity: the drag factor beta = N_ext / N is capped here, so that
+# the wall's viscous rate 2 nu beta N stays within the explicit viscous step's reach (beta N
+# <= 3.5 / h^2 up to q = 0.2, where the exact factor is 2.8; at the first lattice row of
+# h = 1.3 dp, q = 0.385, it is 1.8).  Morris et al. (1997) cap the factor of each ghost at 1.5.
+EXTRAPOLATION_CAP = 3.0
+EXTRAPOLATION_VERSION = 1
+
+
+@functools.lru_cache(maxsize=None)
+def extrapolation_table(kernel: str, dim: int) -> tuple[float, float, np.ndarray]:
+    """(q0, dq, beta): the factor of the Morris wall term when the mirror fluid's velocity is
+    extrapolated linearly through the wall (Morris, Fox & Zhu 1997, sec. 3.3: v_j - v_w =
+    -(s / d)(v_a - v_w) at depth s behind a wall at distance d), instead of moving with it::
+
+        int_Omega (v_a - v_j) F dV = (v_a - v_w) int_Omega (1 + s/d) F dV = beta(q) N(q) (v_a - v_w)
+
+    beta(q) = P1(q) / (q N(q)) with P1 = int_Omega (d + s) F dV (flat wall, h = 1), capped at
+    ``EXTRAPOLATION_CAP`` (it grows as 1/q at the wall) and held there for q <= 0; beta -> 1 at
+    the support.  A linear shear profile then has no wall error, where the mirror moving with
+    the wall slips (plane Poiseuille at L/40, h = 1.3 dp: +8 % at the centre).  The flat wall's
+    factor is used for curved walls and lattice tables too."""
+    def compute():
+        w, dwdr, Q = _kernel_funcs(kernel, dim)
+        xg, wg = gauss(24)
+        qs = DQ_CURVED * np.arange(int(round(Q / DQ_CURVED)) + 1)
+        beta = np.full(qs.size, EXTRAPOLATION_CAP)
+        _fill_extrapolation(w, dwdr, dim, qs, Q, xg, wg, beta)
+        return {"beta": np.minimum(beta, EXTRAPOLATION_CAP)}
+
+    data = disk_cached(f"{kernel}_{dim}d_extrapolation_v{EXTRAPOLATION_VERSION}.npz", compute)
+    return 0.0, DQ_CURVED, data["beta"]
+
+
+@njit
+def _fill_extrapolation(w, dwdr, dim, qs, Q, xg, wg, beta):
+    for a in range(1, qs.shape[0]):
+        n = volume_integral(1, w, dwdr, dim, qs[a], 0.0, Q, xg, wg)
+        if n > 1e-12:
+            beta[a] = volume_integral(1, w, dwdr, dim, qs[a], 0.0, Q, xg, wg, 1) / (qs[a] * n)
+        else:
+            beta[a] = 1.0     # at the support the mirror region is a sliver: its factor tends to 1
+
+
 @njit
 def _fill_moments(w, dwdr, dim, qs, Q, xg, wg, mnn, mtt):
     """M_nn = int_Omega (W'/r) e_n^2 dV; M_tt from the trace int_Omega r W' dV = M_nn + (dim-1) M_tt."""
