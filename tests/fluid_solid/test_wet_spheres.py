@@ -16,7 +16,9 @@ DEM sub-stepped inside the fluid's step (fluid_solid/substeps.py).
   its path matches the run that takes the DEM's step for everything within 2 % of the fall.
 - Slow (-m slow): the sphere sinking at Re = 0.04 on the axis of a cylindrical tank
   (cases/sphere_sinking_stokes.toml) reaches Stokes' speed with Haberman & Sayre's wall factor
-  within 10 % (VALIDATION.md): a strict xfail, 16 % fast at R = 3 dp.
+  within 10 % (VALIDATION.md).  Measured at R = 3 dp with the extrapolated mirror velocity of the
+  case: -2.7 % (26 984 particles, 7 404 steps, 1 420 s on one thread); with the mirror moving with
+  the surface +15.6 % at R = 3 dp, +4.2 % at R = 4 dp (the case file has the trend).
 """
 import math
 
@@ -164,13 +166,9 @@ def test_dem_substeps_hold_the_fluid_impulse_and_follow_the_resolved_run():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured (mean over 0.5-0.8 s, R = 3 dp, 26 984 particles, 7 407 steps, 1 623 s): +15.6 %; the speed "
-    "falls from +50 % at 0.05 s to +13 % at 0.5 s, then stays at +15-18 %.  In a shorter tank (floor 1.4 R_c "
-    "below) R = 4 dp was 6-13 points closer than 3 dp up to 0.35 s (scripts/study_stokes_sphere.py): "
-    "resolution-limited, the sphere drags as one about 0.4 dp smaller would"))
 def test_sphere_sinks_at_the_stokes_speed_with_the_wall_factor(tmp_path):
-    """Mean sinking speed over 0.5-0.8 s against U = U_St / K (Haberman & Sayre 1958; the case file)."""
+    """Mean sinking speed over 0.5-0.8 s against U = U_St / K (Haberman & Sayre 1958; the case file);
+    measured -2.7 %."""
     proc = run_case(STOKES, tmp_path, "--set", "output.plots=false", timeout=5400)
     assert proc.returncode == 0, proc.stderr[-3000:]
     with h5py.File(tmp_path / "timeseries.h5") as f:
