@@ -26,7 +26,7 @@ wall (beta = 1; moving and deforming walls through v_w) or, with the wall
 viscosity's ``mirror_velocity = "extrapolated"``, against mirror fluid whose
 velocity is extrapolated linearly through the wall as in Morris et al.'s sec. 3.3
 (beta(d/h) >= 1, ``wall_tables.extrapolation_table``: the mirror moving with the
-wall slips, 0.8 dp per wall in plane Poiseuille flow at h = 1.3 dp), with
+wall slips, 0.6-0.8 dp per wall in plane Poiseuille flow at h = 1.5-1.3 dp), with
 nu_w = nu + alpha c0 h / (2 (dim + 2)) (the laminar viscosity of ``[fluid]``
 plus an optional artificial part, Monaghan 2005, Rep. Prog. Phys. 68:1703,
 eq. 4.8/4.9 with alpha of the artificial viscosity).

@@ -22,6 +22,8 @@
   the free surface beside the block falls 2 mm (a geometric volume loss at fixed sum m/rho)
   while the block sinks 7.5 mm below its draft; the first fluid layer under its bottom face
   closes from 0.9 to 0.34 dp with a pressure 0.80-0.87 of the hydrostatic one at its depth.
+  With particle_shifting throughout the fluid spreads instead (potential energy +1.4 J) and the
+  block rises to a draft of 0.026 m.
 """
 import json
 

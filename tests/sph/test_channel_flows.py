@@ -44,7 +44,7 @@ WALL_WEIGHT_COARSE = ("fluid.spacing=5e-5", "walls[0].spacing=5e-5")
 
 def test_wall_weight_plates_extrapolated_mirror_holds_no_slip():
     """The wall's no-slip term against mirror fluid moving with the wall slips (the linear shear
-    profile is not reproduced behind the wall: 0.8 dp per plate), the extrapolated mirror does not.
+    profile is not reproduced behind the wall: 0.6 dp per plate), the extrapolated mirror does not.
     Measured at L/20, 0.6 s: 2.0 % of u_max (bound 2.5 %) against 12.3 %; L/40 1.04 % against 6.1 %,
     L/60 0.75 % (the case file).  Particle walls, the same kernel at L/40: 0.39-0.48 %."""
     err, f = _profile_error("poiseuille_wall_weights", WALL_WEIGHT_COARSE)

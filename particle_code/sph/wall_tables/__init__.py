@@ -43,6 +43,6 @@ from .interpolation import (_lin, flat_weight, lookup, lookup_many, moment_looku
                             quadrant_moments)
 from .lattice import lattice_quadrant_tables, lattice_sum, lattice_wall_tables
 
-__all__ = ["QuadrantTables", "WallTables", "exact", "extrapolation_table", "quadrant_tables", "wall_tables", "flat_weight", "lookup",
-           "lookup_many", "moment_lookup", "quadrant_lookup", "quadrant_moments", "lattice_quadrant_tables",
+__all__ = ["QuadrantTables", "WallTables", "exact", "extrapolation_table", "quadrant_tables", "wall_tables",
+           "flat_weight", "lookup", "lookup_many", "moment_lookup", "quadrant_lookup", "quadrant_moments", "lattice_quadrant_tables",
            "lattice_sum", "lattice_wall_tables"]

@@ -151,10 +151,11 @@ def _fill(w, dwdr, dim, qs, ks, Q, xg, wg, Z, G, N):
             N[a, b] = volume_integral(1, w, dwdr, dim, qs[a], ks[b], Q, xg, wg)
 
 
-# Morris's extrapolated mirror velocity: the drag factor beta = N_ext / N is capped here, so that
-# the wall's viscous rate 2 nu beta N stays within the explicit viscous step's reach (beta N
-# <= 3.5 / h^2 up to q = 0.2, where the exact factor is 2.8; at the first lattice row of
-# h = 1.3 dp, q = 0.385, it is 1.8).  Morris et al. (1997) cap the factor of each ghost at 1.5.
+# Morris's extrapolated mirror velocity: the drag factor beta = N_ext / N is capped, so that the
+# wall's viscous rate 2 nu beta N (beta N <= 3 N(0) = 4.9 / h^2) times the explicit viscous step
+# 0.125 h^2 / nu stays below 1.2 (stable: below 2).  The exact factor reaches 3 at q = 0.18; at
+# the first lattice row of h = 1.3 dp, q = 0.385, it is 1.8.  Morris et al. (1997) cap the factor
+# of each ghost at 1.5.
 EXTRAPOLATION_CAP = 3.0
 EXTRAPOLATION_VERSION = 1
 
