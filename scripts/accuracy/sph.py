@@ -6,6 +6,9 @@ case            methods                                     error (target)
 poiseuille      Morris quintic h = dp; Wendland C2 h = 1.3, max |u - u_Morris eq. 21| / u_max at
 couette         1.5 dp (the quintic's 3 dp support) and     t = 0.6 s (1 %); plate speed for Couette
                 2 dp; L/dp = 20, 30, 40, 60
+poiseuille_     wall-weight plates, Wendland C2 h = 1.5 dp,  the same (1 %)
+wall_weights    the wall's no-slip mirror moving with it or
+                extrapolated; L/dp = 20, 40, 60
 hydrostatic     2D box (H = 0.2 m): WCSPH with particle     pressure L2 over particles deeper than
                 walls (Adami) or wall weights; projection   3 dp / (rho0 g H) at the end, 2 s (2 %);
                 ISPH with wall weights; dp = 0.04 .. 0.005  and max speed / sqrt(g H) (1e-3)
@@ -98,6 +101,26 @@ def channel(which: str):
     return run
 
 
+WALL_MIRRORS = {"wall weights, mirror moving with the wall": "wall",
+                "wall weights, extrapolated mirror": "extrapolated"}
+
+
+def channel_wall_weights(method: str, res: str) -> dict:
+    """Poiseuille between wall-weight plates (``sph_poiseuille_wall_weights``, Wendland C2 h = 1.5 dp,
+    24 dp long), scored as the particle-wall channel."""
+    L = CHANNEL_L
+    dp = L / int(res.split("/")[1])
+    length = 24 * dp
+    sets = [f"fluid.spacing={dp}", f"walls[0].spacing={dp}", f"fluid.periodic_length=[{length}, 0.0]",
+            f"fluid.regions[0].max=[{length}, {L}]", f"walls[0].hi=[{length + 1e-3}, {L}]",
+            f'effects.wall_viscosity.mirror_velocity="{WALL_MIRRORS[method]}"']
+    sim, _, out = run_case(harness.CASES / "sph_poiseuille_wall_weights.toml", sets)
+    f = sim.state.fluid
+    y, u = f["position"][:, 1], f["velocity"][:, 0]
+    ref = analytic.poiseuille(y, sim.state.t, POISEUILLE_F, CHANNEL_NU, L)
+    return {**out, "error": float(np.abs(u - ref).max() / (POISEUILLE_F * L * L / (8 * CHANNEL_NU)))}
+
+
 def hydrostatic(method: str, res: str) -> dict:
     dp = float(res.split("=")[1])
     sets = [f"fluid.spacing={dp}"] + ([f"walls[0].spacing={dp}"] if "wall weights" in method else [])
@@ -179,6 +202,9 @@ STUDIES = [
     Study("poiseuille", "Poiseuille flow (plane channel, start-up)",
           "max |u - u_Morris(y, t)| / u_max at t = 0.6 s", 0.01, list(KERNELS), CHANNEL_LADDER,
           channel("poiseuille"), quick=["L/20", "L/30", "L/40"]),
+    Study("poiseuille_wall_weights", "Poiseuille flow between wall-weight plates (Wendland C2 h = 1.5 dp)",
+          "max |u - u_Morris(y, t)| / u_max at t = 0.6 s", 0.01, list(WALL_MIRRORS),
+          [(f"L/{n}", CHANNEL_L / n) for n in (20, 40, 60)], channel_wall_weights, quick=["L/20", "L/40"]),
     Study("couette", "Couette flow (plane channel, start-up)",
           "max |u - u_Morris(y, t)| / plate speed at t = 0.6 s", 0.01, list(KERNELS), CHANNEL_LADDER,
           channel("couette"), quick=["L/20", "L/30", "L/40"]),
