@@ -31,7 +31,9 @@ falling back onto the water 1.2-1.5 s; pressure probe ``p_wall_foot`` at the rig
 U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
 - slow (55 s), the case's dp = 0.01 m (1 800 particles, 16 349 steps): p_wall_foot peak 33.1 kPa,
   rho/rho0 [0.9153, 1.0933], largest speed 7.3 m/s, energy growth 4.6e-6, 0 outside: bounded and
-  inside; the same run twice, identical.  Before the wall particles' pressure was held at the
+  inside; the same run twice, identical.  With the case's tension cut-off and density floor (since
+  2026-12-21; one run): 16 341 steps, p_wall_foot 33.1 kPa, rho/rho0 [0.9916, 1.0778], largest speed
+  7.6 m/s, energy growth 4.6e-6, 0 outside.  Before the wall particles' pressure was held at the
   background (``particle_walls.extrapolated_state``), 1 particle was outside from 0.487 s to about
   1 s: a film of a few particles drains down the left wall after the column has left it, its
   pressure is negative (tension, -10 to -800 Pa at the free surface), the wall particles'
@@ -55,7 +57,11 @@ U = 2 sqrt(g H): rho0 c0 U = 170 kPa.
   -10 kPa nearly: one seed of twelve fails, -1 kPa does), but is no cure for the dam break: the
   same 4 x run with the floor at 0 (once, outside the tests, 82 min) fails later, negative density
   at 1.512 s (step 64 000), with free-surface particles expanding to 0.24 rho0 untethered, 6
-  particles outside the walls and rho/rho0 up to 1.11.  Not solved.
+  particles outside the walls and rho/rho0 up to 1.11.  Since 2026-12-21 the case cuts tension at
+  -10 kPa and holds the density at that pressure's below it (``density_floor``: the liquid
+  separates instead of stretching): the 4 x run goes to 1.6 s (72 min, 67 055 steps, no NaN, rho/rho0
+  [0.9916, 1.1165], energy growth 0), but the density passes 1.1 twice (1.1165 at 1.221 s) and 3
+  particles are outside from 1.541 s: still a strict xfail, on its bounds now, not a crash.
 
 ``cases/hard/spray_droplet_2d.toml``, four particles squeezed to 0.15 dp at 980 kg/m^3 (-23 kPa)
 with random velocities of +-1.5 m/s, six seeds, to 0.1 s (default run, seconds): with Tait's full
@@ -178,10 +184,12 @@ DAM_2D_FINE = ("fluid.spacing=0.0025",)   # 4 x the case's resolution
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured (dp = 0.0025 m, 28 800 particles, one core): negative density at t = 1.232 s, step "
-    "51 160 (65 min): a four-particle spray droplet thrown 2.96 m high by the plunging jet, in "
-    "tension (-24 kPa), collapsed to 0.1-0.3 dp; until 1.19 s every bound held (rho/rho0 "
-    "[0.99, 1.07], 0 outside).  Reproduced at small size: test_spray_droplet_in_tension_*"))
+    "measured (dp = 0.0025 m, 28 800 particles, one core, 72 min): with the case's tension cut-off at "
+    "-10 kPa and its density floor it runs to 1.6 s (67 055 steps, no NaN, lowest density 0.9916 rho0, "
+    "energy growth 0) but the density peaks at 1.1165 rho0 at t = 1.221 s (2 of 1 583 samples above "
+    "1.1) and 3 particles are outside the walls from 1.541 s.  Before the floor: negative density at "
+    "1.232 s, a four-particle spray droplet in tension (-24 kPa) collapsed to 0.1-0.3 dp "
+    "(test_spray_droplet_in_tension_*)"))
 def test_dam_break_2d_fine_stays_stable(tmp_path):
     one, two = (stability.run(DAM_2D, tmp_path / k, *DAM_2D_SETS, *DAM_2D_FINE, timeout=7200) for k in ("a", "b"))
     check_dam_2d_bounded(one)
