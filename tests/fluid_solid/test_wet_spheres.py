@@ -17,8 +17,9 @@ DEM sub-stepped inside the fluid's step (fluid_solid/substeps.py).
 - Slow (-m slow): the sphere sinking at Re = 0.04 on the axis of a cylindrical tank
   (cases/sphere_sinking_stokes.toml) reaches Stokes' speed with Haberman & Sayre's wall factor
   within 10 % (VALIDATION.md).  Measured at R = 3 dp with the extrapolated mirror velocity of the
-  case: -2.7 % (26 984 particles, 7 404 steps, 1 420 s on one thread); with the mirror moving with
-  the surface +15.6 % at R = 3 dp, +4.2 % at R = 4 dp (the case file has the trend).
+  case: -2.7 % (26 984 particles, 7 404 steps, 1 420 s on one thread); at R = 4 dp -6.1 %, still
+  falling at 0.8 s; with the mirror moving with the surface +15.6 % at R = 3 dp, +4.2 % at R = 4 dp
+  (the case file has the trend).
 """
 import math
 
