@@ -91,14 +91,20 @@ def channel(which: str):
             f"effects.particle_walls.regions[0].max=[{length}, 0.0]",
             f"effects.particle_walls.regions[1].max=[{length}, {L + plate}]"]
         sim, _, out = run_case(harness.CASES / f"sph_{which}.toml", sets)
-        f = sim.state.fluid
-        y, u, t = f["position"][:, 1], f["velocity"][:, 0], sim.state.t
-        if which == "poiseuille":
-            ref, scale = analytic.poiseuille(y, t, POISEUILLE_F, CHANNEL_NU, L), POISEUILLE_F * L * L / (8 * CHANNEL_NU)
-        else:
-            ref, scale = analytic.couette(y, t, COUETTE_V0, CHANNEL_NU, L), COUETTE_V0
-        return {**out, "error": float(np.abs(u - ref).max() / scale)}
+        return {**out, "error": channel_error(sim, which)}
     return run
+
+
+def channel_error(sim, which: str) -> float:
+    """max |u - u_Morris(y, t)| / u_max (Poiseuille) or / the plate speed (Couette) at the run's end."""
+    L = CHANNEL_L
+    f = sim.state.fluid
+    y, u, t = f["position"][:, 1], f["velocity"][:, 0], sim.state.t
+    if which == "poiseuille":
+        ref, scale = analytic.poiseuille(y, t, POISEUILLE_F, CHANNEL_NU, L), POISEUILLE_F * L * L / (8 * CHANNEL_NU)
+    else:
+        ref, scale = analytic.couette(y, t, COUETTE_V0, CHANNEL_NU, L), COUETTE_V0
+    return float(np.abs(u - ref).max() / scale)
 
 
 WALL_MIRRORS = {"wall weights, mirror moving with the wall": "wall",
@@ -115,10 +121,7 @@ def channel_wall_weights(method: str, res: str) -> dict:
             f"fluid.regions[0].max=[{length}, {L}]", f"walls[0].hi=[{length + 1e-3}, {L}]",
             f'effects.wall_viscosity.mirror_velocity="{WALL_MIRRORS[method]}"']
     sim, _, out = run_case(harness.CASES / "sph_poiseuille_wall_weights.toml", sets)
-    f = sim.state.fluid
-    y, u = f["position"][:, 1], f["velocity"][:, 0]
-    ref = analytic.poiseuille(y, sim.state.t, POISEUILLE_F, CHANNEL_NU, L)
-    return {**out, "error": float(np.abs(u - ref).max() / (POISEUILLE_F * L * L / (8 * CHANNEL_NU)))}
+    return {**out, "error": channel_error(sim, "poiseuille")}
 
 
 def hydrostatic(method: str, res: str) -> dict:
