@@ -43,7 +43,7 @@ from .linear_solve import SOLVER_PARAMETERS, SolveRecord, check_converged, solve
 from .neighbour_search import context
 from .pairs import kernel_args, separation
 from .wall_sheets import _views, sheets
-from .wall_terms import wall_viscous_acceleration
+from .wall_terms import MIRROR_AT_WALL_VELOCITY, wall_viscous_acceleration
 from .wall_weight import _scatter
 
 
@@ -176,7 +176,7 @@ class ImplicitViscosity(Effect):
             vt[:] = solved[n:]
         if wc is not None:   # the walls' reaction at the solved velocity (the acceleration is already in)
             force = np.zeros_like(wc.force)
-            wall_viscous_acceleration(fl.nu, v_new, f["mass"], wc.count, wall_v, wc.N, fl.h, wall_d, 0.0, 1.0,
-                                      np.empty(0), np.zeros_like(acc), force)
+            wall_viscous_acceleration(fl.nu, v_new, f["mass"], wc.count, wall_v, wc.N, fl.h, wall_d,
+                                      *MIRROR_AT_WALL_VELOCITY, np.zeros_like(acc), force)
             wc.force += force
             _scatter(state, wc, force)

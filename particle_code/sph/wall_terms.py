@@ -44,6 +44,7 @@ reaction ``walls.loads`` carries to the wall vertices.
 """
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 from .wall_tables.interpolation import _lin, flat_weight, lookup, moment_lookup, quadrant_lookup, quadrant_moments
@@ -178,6 +179,10 @@ def wall_pressure_acceleration(h, p, rho, mass, count, dist, normal, Gs, Zs, bod
                     acc[i, d] += a
                     force[i, k, d] += 0.5 * mass[i] * a
                     force[i, l, d] += 0.5 * mass[i] * a
+
+
+# (beta_q0, beta_dq, beta) of ``wall_viscous_acceleration`` for the mirror moving with the wall
+MIRROR_AT_WALL_VELOCITY = (0.0, 1.0, np.empty(0))
 
 
 @njit(cache=True, parallel=True)

@@ -34,7 +34,8 @@ from ..walls.loads import scatter_reaction, wall_loads
 from . import wall_tables as wt
 from .neighbour_search import context
 from .wall_sheets import _views, locate_sheets, sheet_fields, sheets
-from .wall_terms import sheet_weights, wall_density_rate, wall_pressure_acceleration, wall_viscous_acceleration
+from .wall_terms import (MIRROR_AT_WALL_VELOCITY, sheet_weights, wall_density_rate, wall_pressure_acceleration,
+                         wall_viscous_acceleration)
 
 CANDIDATE_SKIN = 0.25   # default skin of the wall candidates, a fraction of the kernel support
 
@@ -241,7 +242,7 @@ class WallViscosity(Effect):
     def setup(self, state):
         fl = context(state).fl
         self.beta = (wt.extrapolation_table(fl.kernel.name, fl.dim) if self.params["mirror_velocity"] == "extrapolated"
-                     else (0.0, 1.0, np.empty(0)))
+                     else MIRROR_AT_WALL_VELOCITY)
 
     def nu(self, state) -> float:
         fl = context(state).fl

@@ -177,8 +177,10 @@ def extrapolation_table(kernel: str, dim: int) -> tuple[float, float, np.ndarray
         w, dwdr, Q = _kernel_funcs(kernel, dim)
         xg, wg = gauss(24)
         qs = DQ_CURVED * np.arange(int(round(Q / DQ_CURVED)) + 1)
+        flat = wall_tables(kernel, dim)          # N on the flat grid, which holds every q here
+        n = flat.n[np.rint((qs - flat.q0) / flat.dq).astype(np.int64)]
         beta = np.full(qs.size, EXTRAPOLATION_CAP)
-        _fill_extrapolation(w, dwdr, dim, qs, Q, xg, wg, beta)
+        _fill_extrapolation(w, dwdr, dim, qs, n, Q, xg, wg, beta)
         return {"beta": np.minimum(beta, EXTRAPOLATION_CAP)}
 
     data = disk_cached(f"{kernel}_{dim}d_extrapolation_v{EXTRAPOLATION_VERSION}.npz", compute)
@@ -186,11 +188,10 @@ def extrapolation_table(kernel: str, dim: int) -> tuple[float, float, np.ndarray
 
 
 @njit
-def _fill_extrapolation(w, dwdr, dim, qs, Q, xg, wg, beta):
+def _fill_extrapolation(w, dwdr, dim, qs, n, Q, xg, wg, beta):
     for a in range(1, qs.shape[0]):
-        n = volume_integral(1, w, dwdr, dim, qs[a], 0.0, Q, xg, wg)
-        if n > 1e-12:
-            beta[a] = volume_integral(1, w, dwdr, dim, qs[a], 0.0, Q, xg, wg, 1) / (qs[a] * n)
+        if n[a] > 1e-12:
+            beta[a] = volume_integral(1, w, dwdr, dim, qs[a], 0.0, Q, xg, wg, 1) / (qs[a] * n[a])
         else:
             beta[a] = 1.0     # at the support the mirror region is a sliver: its factor tends to 1
 
