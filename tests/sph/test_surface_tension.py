@@ -480,14 +480,25 @@ CSF_SESSILE = {   # measured (450 particles, 1.0 s, 24050 steps), the angle read
     90: "measured: 64.1 deg mean (57.0-72.6 deg): the drop spreads past 90 deg; with the adhesion normal on the "
         "whole support (4 rows) and no curvature cut-off it read 84-90 deg at 0.5 s, but that made 30 deg unstable",
     150: "measured: 68.6 deg mean (62.6-78.9 deg): the drop spreads whatever theta (30, 90, 150 read 50, 64, "
-         "69 deg); suspected: the curvature cut-off (MIN_TANGENT_MOMENT) drops the contact-line particles' curvature, "
-         "so the adhesion normal acts little (not checked); before the cut-off 150 deg read 141 deg at 0.5 s and "
-         "104 deg at 1.0 s",
+         "69 deg); before the curvature cut-off 150 deg read 141 deg at 0.5 s and 104 deg at 1.0 s",
 }
 
 
+# Measured 2026-12-22 (not landed): the contact-line particles' curvature is dropped every step (their neighbours
+# with a normal fill 0.2-0.37 of the tangential moment, below MIN_TANGENT_MOMENT), so the adhesion normal set on
+# them moves nothing.  Tried: the wall particles near the contact line given the adhesion normal and counted in
+# the divergence, the colour summed again with the liquid continued through the wall at theta, the force's delta
+# kept that of the walls as liquid, the tension balanced in the walls' pressure extrapolation as gravity is: 30 /
+# 90 / 150 deg read 43.5 / 89.4 / 133.9 deg over 0.5-1.0 s (36.9 / 88.6 / 131.7 over 1.0-1.5 s), but at dp =
+# 0.25 mm (1 800 particles) the 150 deg drop dewets to a point within 0.15 s and leaves the wall (likewise
+# without the tension in the extrapolation), and with the continued colour's delta it did so at 450 particles.
+CSF_SESSILE_TRIED = ("; the contact-line particles' curvature is dropped by the moment cut-off (their normal "
+                     "neighbours fill 0.2-0.37 of it); wall-particle adhesion normals in the divergence read 43.5 / "
+                     "89.4 / 133.9 deg but threw the 150 deg drop off the wall at 1 800 particles (not landed)")
+
+
 def _csf_sessile_marks(theta):
-    return [pytest.mark.xfail(strict=True, reason=CSF_SESSILE[theta])]
+    return [pytest.mark.xfail(strict=True, reason=CSF_SESSILE[theta] + CSF_SESSILE_TRIED)]
 
 
 @pytest.mark.slow
