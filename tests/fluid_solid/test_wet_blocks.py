@@ -11,7 +11,8 @@
 - A block too small for the fluid's spacing, or wet blocks with an FEM wet surface, exit 2
   naming the key, nothing written.
 - Slow (-m slow): the block of 500 kg/m^3 floats at the Archimedes draft within 3 %
-  (VALIDATION.md), mean over 1.5-3 s: a strict xfail (measured +7 %: it keeps sinking).
+  (VALIDATION.md), mean over 1.5-3 s, measured below the free surface beside it; the water keeps its
+  volume within 1 % (a strict xfail: it packs closer, -4.3 % in 3 s).
 
   What the energy budget shows (dp = 0.025 m, 3 s, 2026-12-21): the same tank without the block
   comes to rest (fluid kinetic energy below 2.3 mJ after 1 s, potential energy constant to
@@ -20,7 +21,7 @@
   the wall repulsion does +0.88 J of work on the fluid, and fluid plus block lose 0.92 J of
   potential energy (fluid 0.63, block 0.29), which the artificial viscosity dissipates (0.91 J):
   the free surface beside the block falls 2 mm (a geometric volume loss at fixed sum m/rho)
-  while the block sinks 7.5 mm below its draft; the first fluid layer under its bottom face
+  while the block sinks 7.5 mm below the draft of the volume's level; the first fluid layer under its bottom face
   closes from 0.9 to 0.34 dp with a pressure 0.80-0.87 of the hydrostatic one at its depth.
   With particle_shifting throughout the fluid spreads instead (potential energy +1.4 J) and the
   block rises to a draft of 0.026 m.
@@ -117,31 +118,61 @@ def test_bad_wet_block_cases_exit_2(tmp_path, sets, key, text):
     assert not out.exists()
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "measured (dp = 0.0125 m, 3 s): the draft is 0.0508 m over 1-1.5 s (+1.6 %), then the block keeps "
-    "sinking, 0.0536 m over 1.5-3 s (+7 %) and 0.0555 m at 3 s (0.061 m with alpha = 0.01), while the "
-    "water's volume stays within 2e-4 of its start.  At dp = 0.025 m (draft over 0.5-3 s per 0.5 s): "
-    "0.042 -> 0.056 m as cased; without wall_repulsion 0.062 -> 0.111 m (the block sinks through: the "
-    "repulsion, not the wall-weight pressure, carries much of it); with mirror = particle 0.024 -> "
-    "0.030 m (too high); the hydrostatic mirror under-supports a downward-facing face"))
-def test_block_floats_at_the_archimedes_draft(tmp_path):
-    """Draft = level - block bottom, mean over 1.5-3 s; the level from the water's volume V
-    (the probe, sum m / rho) and the submerged block: h = (V - A_b z_b) / (A_t - A_b)."""
-    proc = run_case(CASE, tmp_path, "--set", "output.plots=false", timeout=3600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+LEVELS = ("level_west", "level_east", "level_south", "level_north")   # the case's four gauges beside the block
+TANK_AREA, BLOCK_AREA = 0.16, 0.04                                       # m^2
+
+
+@pytest.fixture(scope="module")
+def floating(tmp_path_factory):
+    """The case as it is (dp = 0.0125 m, 3 s, ~15 min on one core): time, block bottom, gauge level (mean of
+    the four), the water's volume sum m / rho."""
     import h5py
 
-    with h5py.File(tmp_path / "timeseries.h5") as f:
-        t, z, volume = f["time"][()], f["block_position"][()][:, 2], f["water_volume"][()]
-    bottom = z - 0.05
-    level = (volume - 0.04 * bottom) / (0.16 - 0.04)
-    draft = level - bottom
-    late = t > 1.5
-    print(f"draft: {draft[(t > 1.0) & (t < 1.5)].mean():.4f} m over 1-1.5 s, {draft[late].mean():.4f} m over "
-          f"1.5-3 s, {draft[-1]:.4f} m at the end (Archimedes 0.05 m); volume {volume[0]:.6f} -> "
-          f"{volume[-1]:.6f} m^3")
+    out = tmp_path_factory.mktemp("floating")
+    proc = run_case(CASE, out, "--set", "output.plots=false", timeout=3600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with h5py.File(out / "timeseries.h5") as f:
+        return {"t": f["time"][()], "bottom": f["block_position"][()][:, 2] - 0.05,
+                "level": np.mean([f[k][()] for k in LEVELS], axis=0), "volume": f["water_volume"][()]}
+
+
+@pytest.mark.slow
+def test_block_floats_at_the_archimedes_draft(floating):
+    """Draft = the free surface beside the block (four gauges half way between its faces and the tank's walls)
+    minus the block's bottom, mean over 1.5-3 s (VALIDATION.md: within 3 % of rho_b / rho_w x 0.1 m).
+
+    Measured (2026-12-22, one thread, 15 224 steps, ~14 min): 0.0511 m (+2.2 %; 0.0496 m at 1.5 s, 0.0522 m at
+    3 s).  Until then the level was taken from the water's volume sum m / rho, h = (V - A_b z_b) / (A_t - A_b);
+    that reads 0.0535 m (+7 %), since the water packs closer while sum m / rho stays (next test): the level
+    it gives stands 2-4 mm above the gauges'.  The pressure the block floats on is that of the real surface
+    (the momentum equation sees the particles where they are), so the draft is measured from it.  The
+    gauges' kernel sums grow with the packing too: from the top particles (+ dp/2, snapshots every 0.25 s)
+    the draft is 0.0482-0.0492 m over 1.5-3 s (-2.4 %), with no trend."""
+    s = floating
+    late = s["t"] > 1.5
+    draft = s["level"] - s["bottom"]
+    by_volume = (s["volume"] - BLOCK_AREA * s["bottom"]) / (TANK_AREA - BLOCK_AREA) - s["bottom"]
+    print(f"draft below the gauges' level {draft[late].mean():.4f} m over 1.5-3 s ({draft[late].min():.4f}-"
+          f"{draft[late].max():.4f}), {draft[-1]:.4f} m at 3 s; from the volume's level {by_volume[late].mean():.4f} m "
+          f"(Archimedes 0.05 m)")
     assert draft[late].mean() == pytest.approx(0.05, rel=0.03)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured (dp = 0.0125 m, 3 s): the gauges' surface beside the block falls from 0.1999 to 0.1972 m while "
+    "the block sinks 15 mm (which alone would raise it 5 mm): the water's volume below its surface, "
+    "(A_t - A_b) h + A_b z_b, loses 3.1 % (4.3 % from the top particles) while sum m / rho keeps it to 8e-5; "
+    "the interior's kernel-sum density rises from 1.006 to 1.029 rho at a continuity density of 1.003 rho0: "
+    "the stirred particles (the block rolls and turns about the vertical, the fluid's kinetic energy grows) "
+    "pack closer than their continuity density says; without the block the tank comes to rest"))
+def test_water_keeps_its_volume_beside_the_floating_block(floating):
+    s = floating
+    below_surface = (TANK_AREA - BLOCK_AREA) * s["level"] + BLOCK_AREA * s["bottom"]
+    change = below_surface / below_surface[0] - 1
+    print(f"the water's volume below its surface: {change.min():+.2%} .. {change.max():+.2%} of its start, "
+          f"{change[-1]:+.2%} at 3 s; sum m / rho {s['volume'][-1] / s['volume'][0] - 1:+.1e}")
+    assert np.all(np.abs(change) < 0.01)
 
 
 def test_wet_blocks_with_an_fem_wet_surface_are_refused():
