@@ -5,8 +5,7 @@
 in m/s^2, into the fluid ``acceleration``.  The pair term is antisymmetric, so
 fluid-fluid pairs conserve linear momentum to round-off.  With ``particle_walls``
 the wall particles enter with their extrapolated pressure and density (Adami,
-Hu & Adams 2012, eq. 27 with m_b = rho0 V_b); with Tait's equation both sides of a fluid-wall pair
-hold their pressure at the background or above (a wall pushes, never pulls).
+Hu & Adams 2012, eq. 27 with m_b = rho0 V_b).
 """
 from __future__ import annotations
 
@@ -49,14 +48,7 @@ class PressureGradient(PairEffect):
         pr = over_rho2(f["pressure"], f["density"], np.empty(f.count))
         terms = {"fluid": [PairTerm(pressure_pair, "acceleration", (pr, pr, f["mass"]))]}
         if ctx.boundary is not None:
-            bnd = ctx.boundary
-            b = bnd.ensure(state)
+            b = ctx.boundary.ensure(state)
             prb = over_rho2(b["pressure"], b["density"], np.empty(b.count))
-            prf = pr
-            if bnd.B > 0.0:
-                # WCSPH: a wall pushes, never pulls, on the fluid's side of the pair too: a particle in tension
-                # (a film draining down a wall, spray at the tension cut-off) was drawn into the wall's first
-                # row by its own p_a / rho_a^2 < 0 (the 4 x 2D dam break: 3 particles past it by 1.6 s)
-                prf = over_rho2(np.maximum(f["pressure"], bnd.background), f["density"], np.empty(f.count))
-            terms["walls"] = [PairTerm(pressure_pair, "acceleration", (prf, prb, b["mass"]))]
+            terms["walls"] = [PairTerm(pressure_pair, "acceleration", (pr, prb, b["mass"]))]
         return terms

@@ -189,7 +189,14 @@ DAM_2D_FINE = ("fluid.spacing=0.0025",)   # 4 x the case's resolution
     "energy growth 0) but the density peaks at 1.1165 rho0 at t = 1.221 s (2 of 1 583 samples above "
     "1.1) and 3 particles are outside the walls from 1.541 s.  Before the floor: negative density at "
     "1.232 s, a four-particle spray droplet in tension (-24 kPa) collapsed to 0.1-0.3 dp "
-    "(test_spray_droplet_in_tension_*)"))
+    "(test_spray_droplet_in_tension_*).  Diagnosed 2026-12-22 (the run repeated to 1.5 s: the same 1.11646 at "
+    "1.2214 s; restarts from its 1.25 s checkpoint to 1.6 s, every step checked): the spike is the water hammer "
+    "of spray falling back at 6.6 m/s, (1 + 7 U/c0)^(1/7) = 1.128 at c0 = 35 m/s, which is 10 x the front's "
+    "speed but the run reaches 8.2 m/s (Mach 0.23); the leaks are spray particles at the tension cut-off "
+    "(-10 kPa, orbiting in clusters at up to 7.6 m/s) hitting the left wall and stopping half a row too deep "
+    "(3, at 1.541-1.595 s), and a film particle in tension creeping into the right wall (1, 1.549 s); with "
+    "the fluid side of the wall pairs held at the background (the film's pull gone) 1 leak (spray, 1.481 s), "
+    "but the 1 x run's wall-foot peak rose from 33 to 98 kPa and its energy growth from 5e-6 to 3e-4: not kept"))
 def test_dam_break_2d_fine_stays_stable(tmp_path):
     one, two = (stability.run(DAM_2D, tmp_path / k, *DAM_2D_SETS, *DAM_2D_FINE, timeout=7200) for k in ("a", "b"))
     check_dam_2d_bounded(one)
