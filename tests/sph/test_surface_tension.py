@@ -484,10 +484,8 @@ CSF_SESSILE = {   # measured (450 particles, 1.0 s, 24050 steps), the angle read
 }
 
 
-# Measured 2026-12-22 (not landed): the contact-line particles' curvature is dropped every step (their neighbours
-# with a normal fill 0.2-0.37 of the tangential moment, below MIN_TANGENT_MOMENT), so the adhesion normal set on
-# them moves nothing.  Tried: the wall particles near the contact line given the adhesion normal and counted in
-# the divergence, the colour summed again with the liquid continued through the wall at theta, the force's delta
+# The attempt of 2026-12-22 (not landed) in full: the wall particles near the contact line given the adhesion
+# normal and counted in the divergence, the colour summed again with the liquid continued through the wall at theta, the force's delta
 # kept that of the walls as liquid, the tension balanced in the walls' pressure extrapolation as gravity is: 30 /
 # 90 / 150 deg read 43.5 / 89.4 / 133.9 deg over 0.5-1.0 s (36.9 / 88.6 / 131.7 over 1.0-1.5 s), but at dp =
 # 0.25 mm (1 800 particles) the 150 deg drop dewets to a point within 0.15 s and leaves the wall (likewise
