@@ -194,7 +194,8 @@ DAM_2D_FINE = ("fluid.spacing=0.0025",)   # 4 x the case's resolution
     "of spray falling back at 6.6 m/s, (1 + 7 U/c0)^(1/7) = 1.128 at c0 = 35 m/s, which is 10 x the front's "
     "speed but the run reaches 8.2 m/s (Mach 0.23); the leaks are spray particles at the tension cut-off "
     "(-10 kPa, orbiting in clusters at up to 7.6 m/s) hitting the left wall and stopping half a row too deep "
-    "(3, at 1.541-1.595 s), and a film particle in tension creeping into the right wall (1, 1.549 s); with "
+    "(3, at 1.541-1.595 s), and a film particle in tension creeping into the right wall (1, 1.549 s): 4 past "
+    "the first row when every step is checked, 3 at the watch's samples; with "
     "the fluid side of the wall pairs held at the background (the film's pull gone) 1 leak (spray, 1.481 s), "
     "but the 1 x run's wall-foot peak rose from 33 to 98 kPa and its energy growth from 5e-6 to 3e-4: not kept"))
 def test_dam_break_2d_fine_stays_stable(tmp_path):
